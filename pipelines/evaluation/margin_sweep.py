@@ -3,8 +3,10 @@
 Runs the same scenarios once per margin δ (the learned filters' h − δ, as
 `orncbf evaluate --margin δ`), each into DIR/margin_<δ>/ with the usual outputs, then
 writes DIR/sweep.json (per δ, set and filter: collision, success, stalled and timeout
-rates with 95 % intervals) and DIR/margin_sweep.png (collision and success rate against δ,
-the checkpoint's calibrated δ marked).
+rates with 95 % intervals; per learned filter the δ the rule of
+`orncbf.evaluation.margin_choice` chooses) and DIR/margin_sweep.png (collision and success
+rate against δ, the checkpoint's calibrated δ marked). Sweep on a development seed, then put
+the chosen δ in the spec's `margin` and report on other seeds.
 """
 
 from __future__ import annotations
@@ -41,6 +43,9 @@ def margins_from(text: str) -> list[float]:
 def run(args: argparse.Namespace) -> int:
     from orncbf.checkpoint import read_manifest
     from orncbf.evaluation.figures import plot_margin_sweep
+    from orncbf.evaluation.margin_choice import choose_margin
+    from orncbf.evaluation.methods import split_method
+    from orncbf.evaluation.runner import LEARNED
     from pipelines.evaluation import cli
     from schemas.margin import margin_delta
 
@@ -61,7 +66,9 @@ def run(args: argparse.Namespace) -> int:
                         {"margin": margin, "set": set_name, "filter": filter_name, "runs": summary["runs"], **rates}
                     )
     calibrated = {uri: margin_delta(read_manifest(uri)[1]) for uri in args.checkpoint}
-    sweep = {"spec": str(args.spec), "checkpoints": calibrated, "margins": margins, "rows": rows}
+    learned = sorted({row["filter"] for row in rows if split_method(row["filter"])[0] in LEARNED})
+    chosen = {name: choose_margin(rows, name) for name in learned}
+    sweep = {"spec": str(args.spec), "checkpoints": calibrated, "margins": margins, "rows": rows, "chosen": chosen}
     (out / "sweep.json").write_text(json.dumps(sweep, indent=1, allow_nan=False) + "\n")
     marked = next(iter(calibrated.values()), None)
     plot_margin_sweep(
@@ -71,6 +78,12 @@ def run(args: argparse.Namespace) -> int:
         print(
             f"δ = {row['margin']:g} {row['set']} {row['filter']}: collision {100 * row['collision']['rate']:.0f}% "
             f"success {100 * row['success']['rate']:.0f}%"
+        )
+    for name, choice in chosen.items():
+        print(
+            f"chosen δ for {name}: {choice['margin']:g} ({choice['collisions']} collisions and "
+            f"{choice['successes']} successes in {choice['runs']} runs; fewest collisions, then most successes, "
+            "then smallest δ)"
         )
     print(f"wrote {out / 'sweep.json'} and {out / 'margin_sweep.png'}")
     return 0

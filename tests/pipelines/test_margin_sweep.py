@@ -47,7 +47,10 @@ def test_each_margin_is_one_evaluation_and_one_row(tmp_path, checkpoint, capsys)
     first = [json.loads((out / f"margin_{m}" / "results.json").read_text())["runs"][0]["record"] for m in ("0", "0.5")]
     assert first[1]["h_min"] <= first[0]["h_min"] - 0.5 + 1e-9
     assert (out / "margin_sweep.png").stat().st_size > 0
-    assert "δ = 0.5 hall orn: collision" in capsys.readouterr().out
+    assert sweep["chosen"]["orn"]["margin"] in (0.0, 0.5) and sweep["chosen"]["orn"]["runs"] == 2
+    printed = capsys.readouterr().out
+    assert "δ = 0.5 hall orn: collision" in printed
+    assert f"chosen δ for orn: {sweep['chosen']['orn']['margin']:g}" in printed
 
 
 @pytest.mark.parametrize(
