@@ -35,6 +35,11 @@ control:
   # then most successes): docs/evaluation/ecbf_tuning/results.json; the paper's [1.0, 2.0] collides in 66 % there
   ecbf_gains: [0.125, 4.0]
 oracle:
-  scenarios: 20          # one HJ solve per observation: the first 20 scenarios of each set
+  scenarios: 20
+# The learned filters' margin δ (m): h − δ. 0.15 was chosen by `orncbf margin-sweep` on the development
+# set specs/evaluate/quadcopter_dev.yaml (in-domain forests, seed 1, 40 scenarios; the rule: fewest
+# collisions, then most successes, then the smallest δ): δ = 0 collided in 1 of 40 (ORN) and 21 (ON),
+# 0.15 in 0 and 1 (docs/evaluation/safety/quad_dev_sweep.json). Out of domain was never swept on.
+margin: 0.15          # one HJ solve per observation: the first 20 scenarios of each set
 filters: [orn, 'on', ecbf, oracle, none]
 trajectory_plots: 3
