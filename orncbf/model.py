@@ -47,8 +47,8 @@ from torch import nn
 
 from orncbf.grid import StateGrid, central_patch_slices
 from orncbf.interpolation_torch import bilinear
+from orncbf.runtime import payload_format
 
-PAYLOAD_FORMAT = "orncbf.main_network/v1"
 # Emitted biases are small next to the weights (a small phase shift per unit): their
 # std is this fraction of the layer's SIREN weight std.
 BIAS_TO_WEIGHT_STD = 0.1
@@ -404,13 +404,13 @@ class CBFModel(nn.Module):
             for k in range(len(spec.layer_sizes))
         ]
         return {
-            "format": PAYLOAD_FORMAT,
+            "format": payload_format.FORMAT,
             "variant": self.config.variant,
             "state_names": state_names,
             "input": {"offset": list(spec.offset), "scale": list(spec.scale), "periodic": list(spec.periodic)},
             "layers": layers,
-            "activation": "sine",
-            "output": "softplus" if self.config.variant == "orn" else "linear",
+            "activation": payload_format.ACTIVATION,
+            "output": payload_format.OUTPUT_OF_VARIANT[self.config.variant],
             "sdf": {
                 "values": sdf.tolist(),
                 "resolution": float(resolution),

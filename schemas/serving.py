@@ -9,9 +9,10 @@ Grids come in two JSON layouts (plus `.npy` / `.png` uploads, which are bytes, n
   int8 `data` (data[row * width + col], row along y; −1 unknown, 0–100 percent). Fields
   this server does not use (`header.stamp`, `info.map_load_time`, ...) are ignored.
 
-The weights response is the runtime payload ("orncbf.main_network/v1",
-`orncbf.runtime.payload`) plus `checkpoint` (the checkpoint id) and `frame` (the frame
-its states live in), so `MainNetwork.from_payload(response)` takes it as is.
+The weights response is the runtime payload (its format, activation and outputs declared
+once in `orncbf.runtime.payload_format`, parsed by `orncbf.runtime.payload`) plus
+`checkpoint` (the checkpoint id) and `frame` (the frame its states live in), so
+`MainNetwork.from_payload(response)` takes it as is.
 
 Bounds here are what any server accepts; a server's own limits (batch size, states per
 request, body bytes) are lower or equal and are listed by `GET /v1/model`.
@@ -23,6 +24,7 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Discriminator, Field, Tag
 
+from orncbf.runtime.payload_format import Activation, Output, PayloadFormat
 from schemas.margin import SafetyMargin
 
 UnknownCells = Literal["occupied", "free", "reject"]
@@ -177,13 +179,13 @@ class Frame(_Response):
 class WeightsResponse(_Response):
     """The main network for one grid, exactly what `orncbf.runtime.MainNetwork.from_payload` consumes."""
 
-    format: Literal["orncbf.main_network/v1"]
+    format: PayloadFormat
     variant: Literal["orn", "on"]
     state_names: list[str]
     input: Featurisation
     layers: list[Layer]
-    activation: Literal["sine"]
-    output: Literal["softplus", "linear"]
+    activation: Activation
+    output: Output
     sdf: SDFGrid
     margin: float = Field(
         default=0.0, ge=0, description="δ (m), the checkpoint's safety margin: the runtime returns h − δ (∇h unchanged)"

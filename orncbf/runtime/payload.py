@@ -1,4 +1,5 @@
-"""The main-network weights payload ("orncbf.main_network/v1"): parse and validate (numpy only).
+"""The main-network weights payload ("orncbf.main_network/v1", `orncbf.runtime.payload_format`):
+parse and validate (numpy only).
 
 The model server returns this JSON-able dict for one observation and the robot
 consumes it as is:
@@ -28,9 +29,7 @@ from typing import Any
 
 import numpy as np
 
-FORMAT = "orncbf.main_network/v1"
-# orn: h = d̂ − softplus(z) (the residual is ≥ 0, paper eq. 16); on: h = z.
-OUTPUT_OF_VARIANT = {"orn": "softplus", "on": "linear"}
+from orncbf.runtime.payload_format import ACTIVATION, FORMAT, OUTPUT_OF_VARIANT, OUTPUTS
 
 
 class PayloadError(ValueError):
@@ -75,8 +74,8 @@ def parse_payload(payload: Mapping[str, Any]) -> MainNetworkWeights:
         raise PayloadError(f"payload must be a mapping (a JSON object), got {type(payload).__name__}")
     _expect_choice(payload, "format", (FORMAT,))
     variant = _expect_choice(payload, "variant", tuple(OUTPUT_OF_VARIANT))
-    _expect_choice(payload, "activation", ("sine",))
-    output = _expect_choice(payload, "output", tuple(sorted(set(OUTPUT_OF_VARIANT.values()))))
+    _expect_choice(payload, "activation", (ACTIVATION,))
+    output = _expect_choice(payload, "output", OUTPUTS)
     if output != OUTPUT_OF_VARIANT[variant]:
         raise PayloadError(f"payload.output is {output!r} but variant {variant!r} needs {OUTPUT_OF_VARIANT[variant]!r}")
 

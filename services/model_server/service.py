@@ -22,7 +22,7 @@ from pydantic import TypeAdapter, ValidationError
 
 from orncbf.checkpoint import Checkpoint, CheckpointError
 from orncbf.dynamics import ControlAffineDynamics, import_refusal, make_dynamics
-from orncbf.model import PAYLOAD_FORMAT
+from orncbf.runtime import FORMAT as PAYLOAD_FORMAT
 from orncbf.runtime import MainNetwork, PayloadError
 from orncbf.sdf import signed_distance
 from schemas.margin import MarginError, manifest_margin

@@ -11,7 +11,6 @@ from orncbf.dynamics import DoubleIntegrator2D, DubinsCar
 from orncbf.grid import StateGrid, central_patch_slices
 from orncbf.interpolation import bilinear as bilinear_numpy
 from orncbf.model import (
-    PAYLOAD_FORMAT,
     CBFModel,
     HyperNetworkConfig,
     MainNetwork,
@@ -21,6 +20,7 @@ from orncbf.model import (
     featurise,
     main_network,
 )
+from orncbf.runtime.payload_format import FORMAT as PAYLOAD_FORMAT
 from orncbf.sdf import signed_distance
 
 SMALL = HyperNetworkConfig(channels=(4, 8), pooled_size=2, latent_dim=32)
