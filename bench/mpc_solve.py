@@ -63,10 +63,10 @@ def main() -> None:
     spec = parse_evaluation_spec(data)
     learned = {}
     if args.checkpoint is not None:
-        from orncbf.evaluation.runner import source_manifest
+        from orncbf.evaluation.runner import describe_source
 
         source = LearnedSource(str(args.checkpoint))
-        learned[str(source_manifest(source)["variant"])] = source
+        learned[describe_source(source).variant] = source
     evaluation = Evaluation(spec, learned, ["none", *learned])
     scenarios = [build_scenario(spec, spec.sets[0], k, evaluation.dynamics) for k in range(args.scenarios)]
     sensor = evaluation.plugins["none"].sensor

@@ -132,8 +132,8 @@ def main() -> None:
     import httpx
     import torch
 
-    from orncbf.checkpoint import load_checkpoint
-    from orncbf.untrained import write_untrained_checkpoint
+    from orncbf.checkpoints.load import load_checkpoint
+    from orncbf.checkpoints.untrained import write_untrained_checkpoint
     from services.model_server.metrics import Metrics
     from services.model_server.service import ModelService
     from services.model_server.settings import ServerSettings

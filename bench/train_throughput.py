@@ -272,7 +272,7 @@ def between_heading_nodes(checkpoint: Path, store: str, val_fraction: float, see
     is the same as near −π. V there is the periodic linear interpolation of the neighbouring
     nodes (an O(Δθ²) error, the same for both featurisations).
     """
-    from orncbf.checkpoint import load_checkpoint
+    from orncbf.checkpoints.load import load_checkpoint
     from orncbf.store import DatasetReader
     from orncbf.training.batches import split_positions
     from orncbf.training.geometry import DatasetGeometry

@@ -19,7 +19,8 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from orncbf.checkpoint import load_checkpoint, read_manifest
+from orncbf.checkpoints.load import load_checkpoint
+from orncbf.checkpoints.read import read_manifest
 from orncbf.metrics import NEAR_ZERO
 from orncbf.store import DatasetReader
 from orncbf.training.batches import BatchSource, prefetch
@@ -71,7 +72,7 @@ def main() -> None:
         manifest = read_manifest(checkpoint)[1]
         row = {
             "checkpoint": checkpoint,
-            "epoch": manifest.get("epoch"),
+            "epoch": manifest.epoch,
             **score(*node_values(checkpoint, reader, geometry), args.epsilon),
         }
         rows.append(row)

@@ -35,23 +35,24 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     import json
 
-    from orncbf import registry
+    from orncbf.checkpoints import registry
+    from orncbf.checkpoints.publish import publish
 
     if args.action == "publish":
-        entry = registry.publish(args.checkpoint, args.registry, args.name, args.version)
+        entry = publish(args.checkpoint, args.registry, args.name, args.version)
         print(f"{args.registry}/{entry['path']}: published {entry['name']}@{entry['version']}")
         return 0
     if args.action == "list":
-        from orncbf.checkpoint_trust import check_transport
+        from orncbf.checkpoints.trust import check_transport
 
         check_transport(args.registry, args.allow_http)
         print(json.dumps(registry.read_index(args.registry), indent=2, sort_keys=True))
         return 0
-    from orncbf.checkpoint import read_manifest
-    from orncbf.checkpoint_fetch import pull_checkpoint
+    from orncbf.checkpoints.fetch import pull_checkpoint
+    from orncbf.checkpoints.read import read_manifest
 
     directory = pull_checkpoint(args.uri, args.to, expected_sha256=args.sha256, allow_http=args.allow_http)
     _, manifest, files = read_manifest(directory)
     size = sum(len(data) for data in files.values())
-    print(f"{directory}: checkpoint {manifest['manifest_sha256'][:12]}, {len(files)} files, {size} bytes, verified")
+    print(f"{directory}: checkpoint {manifest.manifest_sha256[:12]}, {len(files)} files, {size} bytes, verified")
     return 0

@@ -29,7 +29,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     import torch
 
-    from orncbf.checkpoint import load_checkpoint
+    from orncbf.checkpoints.load import load_checkpoint
     from orncbf.grid import StateGrid, central_patch_slices
     from orncbf.plotting import plot_training_curves, plot_value_slices
     from orncbf.store import DatasetReader
@@ -43,8 +43,7 @@ def run(args: argparse.Namespace) -> int:
     if not 0 <= args.sample < len(reader):
         raise ValueError(f"--sample {args.sample} is outside the store's samples 0..{len(reader) - 1}")
     geometry = DatasetGeometry.from_reader(reader, args.allow_dynamics_import)
-    trained_on = checkpoint.manifest["grid"]["patch_coordinates"]
-    if [list(c) for c in geometry.patch_coordinates] != trained_on:
+    if geometry.patch_coordinates != checkpoint.manifest.geometry.grid.patch_coordinates:
         raise ValueError(f"the store {args.store!r} has another patch grid than the checkpoint was trained on")
     sample = reader.read([args.sample], fields=("occupancy", "sdf", "value"))
     states = torch.from_numpy(geometry.patch_states())[None]  # (1, P, n)
@@ -60,7 +59,7 @@ def run(args: argparse.Namespace) -> int:
         geometry.resolution,
     )
     window = central_patch_slices(geometry.costmap_shape, (geometry.patch_shape[0], geometry.patch_shape[1]))[:2]
-    variant = checkpoint.manifest["variant"]
+    variant = checkpoint.manifest.variant
     args.out.parent.mkdir(parents=True, exist_ok=True)
     plot_value_slices(
         args.out,
@@ -75,7 +74,8 @@ def run(args: argparse.Namespace) -> int:
     records = read_log(checkpoint.path.parent / LOG_NAME)
     if records:
         curves = args.out.with_name(args.out.stem + "_curves.png")
-        plot_training_curves(curves, records, title=f"{checkpoint.manifest['train_spec']['name']} ({variant})")
+        run_name = (checkpoint.manifest.train_spec or {}).get("name")
+        plot_training_curves(curves, records, title=f"{run_name} ({variant})")
         written.append(str(curves))
     print("wrote " + ", ".join(written))
     return 0

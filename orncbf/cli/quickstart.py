@@ -103,7 +103,8 @@ def training_finished(train_dir: Path, spec_path: Path) -> bool:
     resume that follows refuses it with the differing fields."""
     import yaml
 
-    from orncbf.checkpoint import CheckpointError, read_manifest
+    from orncbf.checkpoints.format import CheckpointError
+    from orncbf.checkpoints.read import read_manifest
     from orncbf.training.run import unresumable_changes
     from schemas.train import parse_train_spec
 
@@ -114,8 +115,8 @@ def training_finished(train_dir: Path, spec_path: Path) -> bool:
     except (CheckpointError, FileNotFoundError):
         return False
     spec = parse_train_spec(yaml.safe_load(spec_path.read_text()) or {})
-    same = not unresumable_changes(manifest.get("train_spec", {}), spec)
-    return same and int(manifest.get("epoch", -1)) >= spec.epochs - 1
+    same = not unresumable_changes(manifest.train_spec or {}, spec)
+    return same and manifest.epoch is not None and manifest.epoch >= spec.epochs - 1
 
 
 def free_port() -> int:

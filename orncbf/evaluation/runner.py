@@ -20,6 +20,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from orncbf.checkpoints.records import DynamicsRecord, ObservationRecord
 from orncbf.dynamics import ControlAffineDynamics, DoubleIntegrator2D, DubinsCar, make_dynamics
 from orncbf.evaluation.methods import build_planner, parse_label, run_labels, split_method
 from orncbf.evaluation.metrics import run_record
@@ -29,8 +30,10 @@ from orncbf.sim import Filter, Sensor, StallRule, nominal_controller, simulate
 from orncbf.solver_settings import SolverSettings
 
 if TYPE_CHECKING:
+    from orncbf.checkpoints.manifest import CheckpointManifest
     from orncbf.evaluation.sdf_mpc import SDFMPC
     from schemas.evaluation import EvaluationSpec
+    from schemas.margin import SafetyMargin
 
 LEARNED = ("orn", "on")
 TOKEN_VARIABLE = "ORNCBF_AUTH_TOKEN"  # the model server's bearer token, as `orncbf serve` reads it
@@ -57,26 +60,43 @@ class _Plugin:
     planner: SDFMPC | None = None  # the nominal controller, where it is an MPC planner
 
 
-def source_manifest(source: LearnedSource) -> dict[str, Any]:
-    """What the evaluation needs to know of a learned model: variant, dynamics, observation (and grid).
+@dataclass(frozen=True)
+class LearnedModel:
+    """What the evaluation needs to know of a learned model, from a checkpoint's verified
+    manifest (no tensors are loaded) or from a model server's /v1/model."""
 
-    A checkpoint's verified manifest (no tensors are loaded), or the server's /v1/model.
-    """
+    variant: str
+    dynamics: DynamicsRecord
+    observation: ObservationRecord
+    margin: SafetyMargin | None  # the calibrated δ (None: 0); a server's is the one it applies
+    patch_shape: tuple[int, ...] | None = None  # the training patch (a checkpoint's; a server does not say)
+
+    @classmethod
+    def from_manifest(cls, manifest: CheckpointManifest) -> LearnedModel:
+        geometry = manifest.geometry
+        patch_shape = geometry.grid.patch_shape
+        return cls(manifest.variant, geometry.dynamics, geometry.observation, manifest.margin, patch_shape)
+
+    @classmethod
+    def from_model_info(cls, info: Mapping[str, Any]) -> LearnedModel:
+        """From the JSON of the server's `GET /v1/model` (`schemas.serving.ModelInfo`)."""
+        from schemas.margin import manifest_margin
+
+        dynamics = DynamicsRecord.from_dict(info.get("dynamics"))
+        observation = ObservationRecord.from_dict(info.get("observation"))
+        return cls(str(info.get("variant")), dynamics, observation, manifest_margin(info))
+
+
+def describe_source(source: LearnedSource) -> LearnedModel:
+    """The learned model behind `source`: its checkpoint's manifest, or the server's /v1/model."""
     if source.server:
         from orncbf.client import ModelClient
 
         with ModelClient(source.uri, token=os.environ.get(TOKEN_VARIABLE)) as client:
-            info = client.model_info()
-        dynamics = {"name": info["dynamics"]["name"], "parameters": info["dynamics"]["parameters"]}
-        return {
-            "variant": info["variant"],
-            "dynamics": dynamics,
-            "observation": info["observation"],
-            "margin": info.get("margin"),  # the δ the server applies (None: 0)
-        }
-    from orncbf.checkpoint import read_manifest
+            return LearnedModel.from_model_info(client.model_info())
+    from orncbf.checkpoints.read import read_manifest
 
-    return read_manifest(source.uri)[1]
+    return LearnedModel.from_manifest(read_manifest(source.uri)[1])
 
 
 def validate_filters(
@@ -117,11 +137,11 @@ class Evaluation:
         methods = tuple(filters or spec.filters)
         validate_filters(methods, self.dynamics, learned, FILTERS)
         self.filter_names = run_labels(methods, spec.mpc.horizons)  # a method with a planner once per horizon
-        self.manifests = {name: source_manifest(learned[name]) for name in LEARNED if name in learned}
-        for name, manifest in self.manifests.items():
-            _check_checkpoint(name, manifest, self.dynamics)
+        self.models = {name: describe_source(learned[name]) for name in LEARNED if name in learned}
+        for name, model in self.models.items():
+            _check_checkpoint(name, model, self.dynamics)
         for name in self.filter_names:
-            sensor_for(spec, name, self.manifests)  # every sensor resolves before anything is built
+            sensor_for(spec, name, self.models)  # every sensor resolves before anything is built
         self.sets = {s.name: s for s in spec.sets}
         self.nominal = nominal_controller(
             self.dynamics, spec.control.lqr_q, spec.control.lqr_r, spec.control.heading_gain
@@ -141,9 +161,9 @@ class Evaluation:
             plugin.planner = build_planner(planner, self.dynamics, plugin.sensor, self.spec.mpc, horizon, control_rate)
             return plugin
         alpha = self.spec.control.alpha
-        sensor = sensor_for(self.spec, name, self.manifests)
+        sensor = sensor_for(self.spec, name, self.models)
         if name in LEARNED:
-            margin = learned_margin(self.spec, self.manifests[name])
+            margin = learned_margin(self.spec, self.models[name])
             return _Plugin(learned_filter(name, self.dynamics, learned[name], alpha, margin), sensor)
         if name == "none":
             return _Plugin(NoFilter(self.dynamics), sensor)
@@ -174,9 +194,9 @@ class Evaluation:
         return _Plugin(oracle, sensor)
 
     def _checkpoint_nodes(self) -> tuple[int, ...] | None:
-        for manifest in self.manifests.values():
-            if "grid" in manifest:
-                return tuple(int(n) for n in manifest["grid"]["patch_shape"][2:])
+        for model in self.models.values():
+            if model.patch_shape is not None:
+                return model.patch_shape[2:]
         return None
 
     # --- running ----------------------------------------------------------------------
@@ -229,26 +249,27 @@ class Evaluation:
         return result
 
 
-def sensor_for(spec: EvaluationSpec, filter_name: str, manifests: Mapping[str, Mapping[str, Any]]) -> Sensor:
+def sensor_for(spec: EvaluationSpec, filter_name: str, models: Mapping[str, LearnedModel]) -> Sensor:
     """The sensor a filter observes with: a learned filter's checkpoint observation; for the
     others the spec's cells and resolution, else the first checkpoint's (given even when its
     filter does not run, so an oracle-only run sees what the learned ones saw)."""
     options = spec.sensor
     learned = split_method(parse_label(filter_name)[0])[0]  # `orn+sdf_mpc@N10` observes as `orn` does
     if learned in LEARNED:
-        observation = manifests[learned]["observation"]
+        cells, resolution = models[learned].observation.shape, models[learned].observation.resolution
     elif options.cells is not None and options.resolution is not None:
-        observation = {"shape": [options.cells, options.cells], "resolution": options.resolution}
-    elif manifests:
-        observation = next(iter(manifests.values()))["observation"]
+        cells, resolution = (options.cells, options.cells), options.resolution
+    elif models:
+        observation = next(iter(models.values())).observation
+        cells, resolution = observation.shape, observation.resolution
     else:
         raise EvaluationError(
             f"filter {filter_name!r} needs the observation size: set sensor.cells and sensor.resolution in the "
             "spec, or give a checkpoint (--checkpoint), whose observation it then uses"
         )
     return Sensor(
-        cells=(int(observation["shape"][0]), int(observation["shape"][1])),
-        resolution=float(observation["resolution"]),
+        cells=(int(cells[0]), int(cells[1])),
+        resolution=float(resolution),
         inflation=spec.robot_radius if options.inflation is None else options.inflation,
         fov_deg=options.fov_deg,
         range_m=math.inf if options.range_m is None else options.range_m,
@@ -256,12 +277,12 @@ def sensor_for(spec: EvaluationSpec, filter_name: str, manifests: Mapping[str, M
     )
 
 
-def learned_margin(spec: EvaluationSpec, manifest: Mapping[str, Any]) -> float:
+def learned_margin(spec: EvaluationSpec, model: LearnedModel) -> float:
     """The δ a learned filter subtracts from h: the spec's `margin` (`orncbf evaluate --margin`)
     where set, else the checkpoint's calibrated one (0 where it has none)."""
-    from schemas.margin import margin_delta
-
-    return spec.margin if spec.margin is not None else margin_delta(manifest)
+    if spec.margin is not None:
+        return spec.margin
+    return 0.0 if model.margin is None else model.margin.delta
 
 
 def learned_filter(
@@ -276,18 +297,17 @@ def learned_filter(
 
         payloads = ServerPayloads(source.uri, os.environ.get(TOKEN_VARIABLE), margin)
         return LearnedCBF(name, dynamics, payloads, alpha)
-    from orncbf.checkpoint import load_checkpoint
+    from orncbf.checkpoints.load import load_checkpoint
 
     return LearnedCBF(name, dynamics, ModelPayloads(load_checkpoint(source.uri).model, margin), alpha)
 
 
-def _check_checkpoint(name: str, manifest: Mapping[str, Any], dynamics: ControlAffineDynamics) -> None:
-    variant = manifest.get("variant")
-    if variant != name:
-        raise EvaluationError(f"the checkpoint given for {name!r} is of variant {variant!r}")
-    stored = manifest.get("dynamics", {})
-    if stored.get("name") != dynamics.name or stored.get("parameters") != dynamics.parameters():
+def _check_checkpoint(name: str, model: LearnedModel, dynamics: ControlAffineDynamics) -> None:
+    if model.variant != name:
+        raise EvaluationError(f"the checkpoint given for {name!r} is of variant {model.variant!r}")
+    stored = model.dynamics
+    if stored.name != dynamics.name or dict(stored.parameters) != dynamics.parameters():
         raise EvaluationError(
-            f"the {name!r} checkpoint was trained for {stored.get('name')} {stored.get('parameters')}, "
+            f"the {name!r} checkpoint was trained for {stored.name} {dict(stored.parameters)}, "
             f"the spec simulates {dynamics.name} {dynamics.parameters()}"
         )

@@ -21,15 +21,19 @@ from __future__ import annotations
 
 import math
 import os
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 import torch
 
-from orncbf.checkpoint import WEIGHTS, CheckpointError, load_checkpoint, read_manifest, update_manifest
+from orncbf.checkpoints.format import WEIGHTS, CheckpointError
+from orncbf.checkpoints.load import load_checkpoint
+from orncbf.checkpoints.manifest import CheckpointManifest
+from orncbf.checkpoints.read import read_manifest
+from orncbf.checkpoints.write import update_manifest
 from orncbf.model import CBFModel
 from orncbf.training.batches import BatchSource, prefetch
 from orncbf.training.geometry import DatasetGeometry
@@ -173,7 +177,7 @@ def calibrate_checkpoint(
     checkpoint = load_checkpoint(path, device or "cpu")
     positions = calibration_positions(checkpoint.manifest, reader, split, allow_dynamics_import)
     margin = calibrate(checkpoint.model, reader, positions, split, epsilon, confidence, device, allow_dynamics_import)
-    return update_manifest(path, {"margin": margin.model_dump(mode="json")}), margin
+    return update_manifest(path, margin=margin), margin
 
 
 def calibrate_run(
@@ -193,9 +197,9 @@ def calibrate_run(
             _, manifest, _ = read_manifest(directory)
         except CheckpointError:
             continue  # not written (e.g. no finite validation loss gave a best/)
-        weights = str(manifest["files"][WEIGHTS]["sha256"])
+        weights = manifest.files[WEIGHTS].sha256
         if weights in margins:
-            update_manifest(directory, {"margin": margins[weights].model_dump(mode="json")})
+            update_manifest(directory, margin=margins[weights])
         else:
             margins[weights] = calibrate_checkpoint(
                 directory, reader, "val", epsilon, confidence, device, allow_dynamics_import
@@ -205,38 +209,41 @@ def calibrate_run(
 
 
 def calibration_positions(
-    manifest: Mapping[str, Any], reader: DatasetReader, split: Split, allow_dynamics_import: bool = False
+    manifest: CheckpointManifest, reader: DatasetReader, split: Split, allow_dynamics_import: bool = False
 ) -> np.ndarray:
     """Reader positions of `split`, after checking that the store fits the checkpoint."""
-    geometry = DatasetGeometry.from_reader(reader, allow_dynamics_import).manifest()
-    observation = manifest.get("observation") or {}
-    recorded = {
-        "dynamics": manifest.get("dynamics"),
-        "grid": manifest.get("grid"),
-        "observation": {k: observation.get(k) for k in ("shape", "resolution", "origin")},
+    store = DatasetGeometry.from_reader(reader, allow_dynamics_import).record()
+    recorded = manifest.geometry
+    frame = ("shape", "resolution", "origin")  # the convention's wording may differ between versions
+    fits = {
+        "dynamics": (recorded.dynamics.to_dict(), store.dynamics.to_dict()),
+        "grid": (recorded.grid.to_dict(), store.grid.to_dict()),
+        "observation": tuple(
+            {k: v for k, v in observation.to_dict().items() if k in frame}
+            for observation in (recorded.observation, store.observation)
+        ),
     }
-    geometry["observation"] = {k: geometry["observation"][k] for k in ("shape", "resolution", "origin")}
-    for key, value in recorded.items():
-        if value != geometry[key]:
+    for key, (value, expected) in fits.items():
+        if value != expected:
             raise CalibrationError(
-                f"store {reader.uri!r} does not fit the checkpoint: its {key} is {geometry[key]!r:.200}, "
+                f"store {reader.uri!r} does not fit the checkpoint: its {key} is {expected!r:.200}, "
                 f"the checkpoint's is {value!r:.200}"
             )
     if split == "all":
         return np.flatnonzero(reader.source_indices() >= 0)
     if split != "val":
         raise CalibrationError(f"split = {split!r} must be 'val' or 'all'")
-    dataset = manifest.get("dataset") or {}
-    stored_hash, store_hash = dataset.get("spec_hash"), reader.attributes.get("spec_hash")
-    division = dataset.get("split") or {}
-    if stored_hash is None or "val_fraction" not in division or "seed" not in division:
+    dataset = manifest.dataset
+    stored_hash, store_hash = None if dataset is None else dataset.spec_hash, reader.attributes.get("spec_hash")
+    division = None if dataset is None else dataset.split
+    if stored_hash is None or division is None:
         raise CalibrationError("the checkpoint records no training split (dataset.split); use split 'all'")
     if stored_hash != store_hash:
         raise CalibrationError(
             f"split 'val' needs the store the checkpoint was trained on (spec {stored_hash}); {reader.uri!r} "
             f"holds spec {store_hash}: give that store, or use split 'all' for a store held out entirely"
         )
-    return reader.split(float(division["val_fraction"]), int(division["seed"]))[1]
+    return reader.split(division.val_fraction, division.seed)[1]
 
 
 def _check_levels(epsilon: float, confidence: float) -> None:

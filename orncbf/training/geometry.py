@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from orncbf.checkpoints.records import DynamicsRecord, GeometryRecord, GridRecord, ObservationRecord
 from orncbf.dynamics import ControlAffineDynamics, dynamics_name, import_refusal, make_dynamics
 from orncbf.model import MainNetworkSpec
 from orncbf.sdf import INTERPOLATION_MARGIN
@@ -108,24 +109,14 @@ class DatasetGeometry:
         upper = [c[-1] if len(c) > 1 else c[0] + 1.0 for c in self.patch_coordinates]
         return MainNetworkSpec.from_spans(lower, upper, self.periodic, **architecture)
 
-    def manifest(self) -> dict[str, Any]:
-        """JSON-able: dynamics, grid patch, observation frame and the SDF convention."""
-        return {
-            "dynamics": {"name": dynamics_name(self.dynamics), "parameters": self.dynamics.parameters()},
-            "grid": {
-                "state_names": list(self.state_names),
-                "periodic": list(self.periodic),
-                "patch_shape": list(self.patch_shape),
-                "patch_coordinates": [list(c) for c in self.patch_coordinates],
-            },
-            "observation": {
-                "shape": list(self.costmap_shape),
-                "resolution": self.resolution,
-                "origin": list(self.origin),
-                "convention": OBSERVATION_CONVENTION,
-            },
-            "sdf": SDF_CONVENTION,
-        }
+    def record(self) -> GeometryRecord:
+        """As a checkpoint's manifest records it: dynamics, grid patch, observation frame, SDF convention."""
+        return GeometryRecord(
+            dynamics=DynamicsRecord(dynamics_name(self.dynamics), self.dynamics.parameters()),
+            grid=GridRecord(self.state_names, self.periodic, self.patch_shape, self.patch_coordinates),
+            observation=ObservationRecord(self.costmap_shape, self.resolution, self.origin, OBSERVATION_CONVENTION),
+            sdf=SDF_CONVENTION,
+        )
 
 
 def store_dynamics(spec: Mapping[str, Any], allow_import: bool = False) -> ControlAffineDynamics:

@@ -12,23 +12,21 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import torch
 
-from orncbf.checkpoint import (
-    PREVIOUS_SUFFIX,
-    CheckpointError,
-    TrainingState,
-    load_training_state,
-    non_finite_tensors,
-    read_manifest,
-    resolve_checkpoint,
-    write_checkpoint,
-)
+from orncbf.checkpoints.format import PREVIOUS_SUFFIX, CheckpointError
+from orncbf.checkpoints.load import load_training_state
+from orncbf.checkpoints.manifest import CheckpointManifest, TrainingRecord
+from orncbf.checkpoints.read import read_manifest, resolve_checkpoint
+from orncbf.checkpoints.records import DatasetRecord, SplitRecord
+from orncbf.checkpoints.training_state import TrainingState
+from orncbf.checkpoints.weights import non_finite_tensors
+from orncbf.checkpoints.write import write_checkpoint
 from orncbf.losses import make_loss
 from orncbf.model import CBFModel, HyperNetworkConfig, ModelConfig
 from orncbf.training.batches import BatchSource, split_positions
@@ -117,7 +115,7 @@ def fit(
         log = EpochLog(out, resume_after_epoch=start - 1 if resume else None, tensorboard=spec.tensorboard)
     source = BatchSource(reader, geometry, collective.rank, collective.world_size, spec.points_per_sample)
     loss = make_loss(spec.loss.name, spec.loss.alpha, spec.loss.beta, spec.loss.false_safe_weight)
-    manifest_base = _manifest_base(spec, reader, geometry, train_positions, val_positions)
+    run_record = _training_record(spec, reader, geometry, train_positions, val_positions)
     records: list[dict[str, Any]] = []
     try:
         for epoch in range(start, spec.epochs):
@@ -150,13 +148,13 @@ def fit(
                 log.write(record)
                 is_best = validation.loss < best_loss
                 best_loss = min(best_loss, validation.loss) if math.isfinite(validation.loss) else best_loss
-                manifest = {**manifest_base, "epoch": epoch, "metrics": record}
+                recorded = replace(run_record, epoch=epoch, metrics=record)
                 if is_best:
-                    write_checkpoint(out / BEST, model, manifest)
+                    write_checkpoint(out / BEST, model, recorded)
                 state = TrainingState(
                     epoch, lr, best_loss if math.isfinite(best_loss) else None, optimizer.state_dict()
                 )
-                write_checkpoint(out / LAST, model, manifest, state)
+                write_checkpoint(out / LAST, model, recorded, state)
             collective.barrier()
             if on_epoch is not None:
                 on_epoch(record)
@@ -222,15 +220,17 @@ def unresumable_changes(stored_spec: Mapping[str, Any], spec: TrainSpec) -> list
     )  # fmt: skip
 
 
-def _check_resumable(last: Path, manifest: dict[str, Any], spec: TrainSpec, reader: DatasetReader) -> None:
-    stored_spec, given_spec = manifest["train_spec"], spec.model_dump(mode="json")
+def _check_resumable(last: Path, manifest: CheckpointManifest, spec: TrainSpec, reader: DatasetReader) -> None:
+    if manifest.train_spec is None or manifest.dataset is None:
+        raise TrainingError(f"cannot resume {last}: it records no train spec and store (an untrained checkpoint)")
+    stored_spec, given_spec = manifest.train_spec, spec.model_dump(mode="json")
     differing = unresumable_changes(stored_spec, spec)
     if differing:
         raise TrainingError(
             f"cannot resume {last}: the train spec differs in {differing} "
             f"(stored {[stored_spec.get(k) for k in differing]}, given {[given_spec.get(k) for k in differing]})"
         )
-    stored_hash = manifest["dataset"]["spec_hash"]
+    stored_hash = manifest.dataset.spec_hash
     if stored_hash != reader.attributes["spec_hash"]:
         raise TrainingError(
             f"cannot resume {last}: it was trained on store spec {stored_hash}, "
@@ -238,21 +238,22 @@ def _check_resumable(last: Path, manifest: dict[str, Any], spec: TrainSpec, read
         )
 
 
-def _manifest_base(
+def _training_record(
     spec: TrainSpec, reader: DatasetReader, geometry: DatasetGeometry, train: Any, validation: Any
-) -> dict[str, Any]:
-    return {
-        **geometry.manifest(),
-        "dataset": {
-            "uri": reader.uri,
-            "spec_hash": reader.attributes["spec_hash"],
-            "samples": len(reader),
-            "train_samples": len(train),
-            "validation_samples": len(validation),
-            "split": {"by": "source_index", "val_fraction": spec.val_fraction, "seed": spec.seed},
-        },
-        "train_spec": spec.model_dump(mode="json"),
-    }
+) -> TrainingRecord:
+    """What every checkpoint of this run records (each epoch adds its number and metrics)."""
+    return TrainingRecord(
+        geometry=geometry.record(),
+        dataset=DatasetRecord(
+            uri=reader.uri,
+            spec_hash=reader.attributes["spec_hash"],
+            samples=len(reader),
+            train_samples=len(train),
+            validation_samples=len(validation),
+            split=SplitRecord("source_index", spec.val_fraction, spec.seed),
+        ),
+        train_spec=spec.model_dump(mode="json"),
+    )
 
 
 def _move_optimizer_state(optimizer: torch.optim.Optimizer, device: torch.device) -> None:

@@ -71,13 +71,13 @@ def adjusted(spec: EvaluationSpec, args: argparse.Namespace) -> EvaluationSpec:
 
 def learned_sources(args: argparse.Namespace) -> dict[str, Any]:
     """{variant: LearnedSource} from --checkpoint and --server; one per variant."""
-    from orncbf.evaluation.runner import LearnedSource, source_manifest
+    from orncbf.evaluation.runner import LearnedSource, describe_source
 
     sources: dict[str, Any] = {}
     given = [(uri, False) for uri in args.checkpoint] + [(url, True) for url in args.server]
     for uri, server in given:
         source = LearnedSource(uri, server)
-        variant = source_manifest(source).get("variant")
+        variant = describe_source(source).variant
         if variant in sources:
             raise ValueError(f"two learned models of variant {variant!r} ({sources[variant].uri} and {uri}); give one")
         sources[str(variant)] = source
@@ -87,7 +87,7 @@ def learned_sources(args: argparse.Namespace) -> dict[str, Any]:
 def run(args: argparse.Namespace) -> int:
     from orncbf.dynamics import make_dynamics
     from orncbf.evaluation import validate_filters
-    from orncbf.evaluation.runner import learned_margin, sensor_for, source_manifest
+    from orncbf.evaluation.runner import describe_source, learned_margin, sensor_for
 
     spec = adjusted(load_spec(args.spec), args)
     filters = tuple(f.strip() for f in args.filters.split(",") if f.strip()) if args.filters else spec.filters
@@ -98,9 +98,9 @@ def run(args: argparse.Namespace) -> int:
     dynamics = make_dynamics(spec.dynamics.name, dict(spec.dynamics.parameters))
     sources = learned_sources(args)
     validate_filters(filters, dynamics, sources, FILTERS)
-    manifests = {name: source_manifest(source) for name, source in sources.items()}
+    models = {name: describe_source(source) for name, source in sources.items()}
     for name in filters:
-        sensor_for(spec, name, manifests)  # refuse a missing observation size before Ray starts
+        sensor_for(spec, name, models)  # refuse a missing observation size before Ray starts
 
     from pipelines.evaluation.execute import Execution, execute
     from pipelines.evaluation.outputs import write_outputs
@@ -108,7 +108,7 @@ def run(args: argparse.Namespace) -> int:
     execution = Execution(args.in_process, args.address, args.workers, progress=not args.no_progress)
     results, wall, workers = execute(spec, sources, filters, execution)
     plain_sources = {
-        name: {"uri": s.uri, "server": s.server, "margin": learned_margin(spec, manifests[name])}
+        name: {"uri": s.uri, "server": s.server, "margin": learned_margin(spec, models[name])}
         for name, s in sources.items()
     }
     table = write_outputs(args.out, spec, filters, plain_sources, results, wall, workers)

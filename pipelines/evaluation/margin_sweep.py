@@ -41,13 +41,12 @@ def margins_from(text: str) -> list[float]:
 
 
 def run(args: argparse.Namespace) -> int:
-    from orncbf.checkpoint import read_manifest
+    from orncbf.checkpoints.read import read_manifest
     from orncbf.evaluation.figures import plot_margin_sweep
     from orncbf.evaluation.margin_choice import choose_margin
     from orncbf.evaluation.methods import split_method
     from orncbf.evaluation.runner import LEARNED
     from pipelines.evaluation import cli
-    from schemas.margin import margin_delta
 
     if args.margin is not None:
         raise ValueError("give the margins with --margins, not --margin")
@@ -65,7 +64,7 @@ def run(args: argparse.Namespace) -> int:
                     rows.append(
                         {"margin": margin, "set": set_name, "filter": filter_name, "runs": summary["runs"], **rates}
                     )
-    calibrated = {uri: margin_delta(read_manifest(uri)[1]) for uri in args.checkpoint}
+    calibrated = {uri: read_manifest(uri)[1].delta for uri in args.checkpoint}
     learned = sorted({row["filter"] for row in rows if split_method(row["filter"])[0] in LEARNED})
     chosen = {name: choose_margin(rows, name) for name in learned}
     sweep = {"spec": str(args.spec), "checkpoints": calibrated, "margins": margins, "rows": rows, "chosen": chosen}

@@ -43,25 +43,25 @@ def resolved(spec: EvaluationSpec, args: argparse.Namespace, filters: Sequence[s
     every filter is checked to fit before anything runs."""
     from orncbf.dynamics import make_dynamics
     from orncbf.evaluation import validate_filters
-    from orncbf.evaluation.runner import sensor_for, source_manifest
+    from orncbf.evaluation.runner import describe_source, sensor_for
     from pipelines.evaluation.cli import learned_sources
     from schemas.evaluation import FILTERS
 
     if args.workers is not None and args.workers < 1:
         raise ValueError(f"--workers must be >= 1, got {args.workers}")
     sources = learned_sources(argparse.Namespace(checkpoint=args.checkpoint, server=[]))
-    manifests = {name: source_manifest(source) for name, source in sources.items()}
+    models = {name: describe_source(source) for name, source in sources.items()}
     data = spec.model_dump(mode="json")
     sensor = data["sensor"]
     for option, field in ((args.cells, "cells"), (args.resolution, "resolution")):
         if option is not None:
             sensor[field] = option
-    if manifests and (sensor["cells"] is None or sensor["resolution"] is None):
-        observation = next(iter(manifests.values()))["observation"]
-        sensor["cells"] = sensor["cells"] or int(observation["shape"][0])
-        sensor["resolution"] = sensor["resolution"] or float(observation["resolution"])
+    if models and (sensor["cells"] is None or sensor["resolution"] is None):
+        observation = next(iter(models.values())).observation
+        sensor["cells"] = sensor["cells"] or observation.shape[0]
+        sensor["resolution"] = sensor["resolution"] or observation.resolution
     spec = parse_evaluation_spec(data)
     validate_filters(filters, make_dynamics(spec.dynamics.name, dict(spec.dynamics.parameters)), sources, FILTERS)
     for name in filters:
-        sensor_for(spec, name, manifests)  # refuse a missing observation size before Ray starts
+        sensor_for(spec, name, models)  # refuse a missing observation size before Ray starts
     return spec, sources

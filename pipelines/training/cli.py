@@ -87,12 +87,14 @@ def _fit_here(spec: TrainSpec, args: argparse.Namespace) -> list[dict[str, Any]]
 
 def _print_result(out: Path, records: list[dict[str, Any]]) -> None:
     """One JSON line on stdout: where the checkpoints are, the best epoch's metrics and best/'s margin."""
-    from orncbf.checkpoint import CheckpointError, read_manifest
+    from orncbf.checkpoints.format import CheckpointError
+    from orncbf.checkpoints.read import read_manifest
 
     scored = [r for r in records if r.get("val_loss") is not None]
     best = min(scored, key=lambda r: r["val_loss"]) if scored else None
     try:
-        margin = read_manifest(out / "best")[1].get("margin")
+        calibrated = read_manifest(out / "best")[1].margin
+        margin = None if calibrated is None else calibrated.model_dump(mode="json")
     except CheckpointError:
         margin = None
     print(

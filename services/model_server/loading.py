@@ -11,8 +11,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Literal
 
-from orncbf.checkpoint import CheckpointError, load_checkpoint
-from orncbf.checkpoint_fetch import fetch_checkpoint, network_failure
+from orncbf.checkpoints.fetch import fetch_checkpoint
+from orncbf.checkpoints.format import CheckpointError
+from orncbf.checkpoints.load import load_checkpoint
+from orncbf.checkpoints.source import network_failure
 from services.model_server.metrics import Metrics
 from services.model_server.service import ModelService
 from services.model_server.settings import ServerSettings

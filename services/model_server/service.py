@@ -20,12 +20,14 @@ import numpy as np
 import torch
 from pydantic import TypeAdapter, ValidationError
 
-from orncbf.checkpoint import Checkpoint, CheckpointError
+from orncbf.checkpoints.format import CheckpointError
+from orncbf.checkpoints.load import Checkpoint
+from orncbf.checkpoints.manifest import CheckpointManifest
+from orncbf.checkpoints.records import DynamicsRecord
 from orncbf.dynamics import ControlAffineDynamics, import_refusal, make_dynamics
 from orncbf.runtime import FORMAT as PAYLOAD_FORMAT
 from orncbf.runtime import MainNetwork, PayloadError
 from orncbf.sdf import signed_distance
-from schemas.margin import MarginError, manifest_margin
 from schemas.serving import (
     CheckpointInfo,
     DynamicsInfo,
@@ -50,34 +52,12 @@ BATCH = TypeAdapter(WeightsBatchRequest)
 EVALUATE = TypeAdapter(EvaluateRequest)
 
 
-def checkpoint_dynamics(manifest: dict[str, Any], allow_import: bool) -> ControlAffineDynamics:
+def checkpoint_dynamics(record: DynamicsRecord, allow_import: bool) -> ControlAffineDynamics:
     """The manifest's dynamics; a name that is an import path is refused unless `allow_import`."""
-    entry = manifest.get("dynamics")
-    if not isinstance(entry, dict) or not isinstance(entry.get("name"), str):
-        raise CheckpointError(f"the checkpoint's manifest has dynamics = {entry!r}; expected {{name, parameters}}")
-    name = entry["name"]
-    refusal = import_refusal(name, allow_import, "the checkpoint", "set ORNCBF_ALLOW_DYNAMICS_IMPORT=true")
+    refusal = import_refusal(record.name, allow_import, "the checkpoint", "set ORNCBF_ALLOW_DYNAMICS_IMPORT=true")
     if refusal is not None:
         raise CheckpointError(refusal)
-    return make_dynamics(name, dict(entry.get("parameters") or {}))
-
-
-def observation_geometry(manifest: dict[str, Any]) -> tuple[tuple[int, int], float, tuple[float, float], str]:
-    """(shape, resolution, origin, convention) of the grids the checkpoint was trained on."""
-    record = manifest.get("observation")
-    refused = CheckpointError(
-        f"the checkpoint's manifest has observation = {record!r:.200}; expected {{shape: [nx, ny], resolution > 0}}"
-    )
-    if not isinstance(record, dict):
-        raise refused
-    shape, resolution = record.get("shape"), record.get("resolution")
-    if not (isinstance(shape, list) and len(shape) == 2 and all(isinstance(n, int) and n >= 2 for n in shape)):
-        raise refused
-    if isinstance(resolution, bool) or not isinstance(resolution, int | float) or not resolution > 0:
-        raise refused
-    nx, ny, r = shape[0], shape[1], float(resolution)
-    origin = record.get("origin") or [-nx * r / 2, -ny * r / 2]  # the robot-centred convention
-    return (nx, ny), r, (float(origin[0]), float(origin[1])), str(record.get("convention", ""))
+    return make_dynamics(record.name, dict(record.parameters))
 
 
 class ModelService:
@@ -87,27 +67,25 @@ class ModelService:
         self.model = checkpoint.model.eval()
         self.settings = settings
         self.metrics = metrics
-        self.dynamics = checkpoint_dynamics(manifest, settings.allow_dynamics_import)
+        self.dynamics = checkpoint_dynamics(manifest.geometry.dynamics, settings.allow_dynamics_import)
         self.state_names = self.dynamics.state_names
         if len(self.state_names) != self.model.config.main.state_dim:
             raise CheckpointError(
                 f"the checkpoint's dynamics have states {list(self.state_names)} but its model takes "
                 f"{self.model.config.main.state_dim} states"
             )
-        self.shape, self.resolution, self.origin, convention = observation_geometry(manifest)
-        try:
-            self.margin = manifest_margin(manifest)  # None: never calibrated, δ = 0
-        except MarginError as error:
-            raise CheckpointError(str(error)) from None
-        self.delta = 0.0 if self.margin is None else self.margin.delta
-        self.checkpoint_id = str(manifest["manifest_sha256"])
+        observation = manifest.geometry.observation
+        self.shape, self.resolution, self.origin = observation.shape, observation.resolution, observation.origin
+        self.margin = manifest.margin  # None: never calibrated, δ = 0
+        self.delta = manifest.delta
+        self.checkpoint_id = manifest.manifest_sha256
         self.reader = GridReader(
             self.shape, self.resolution, settings.occupied_threshold, settings.unknown_cells, settings.png_threshold
         )
         self.body_limits = body_limits(
             self.shape, len(self.state_names), settings.max_batch, settings.max_states, settings.max_body_bytes
         )
-        self.info = self._describe(manifest, convention)
+        self.info = self._describe(manifest)
         metrics.model.info(
             {"checkpoint": self.checkpoint_id, "variant": self.info.variant, "dynamics": self.info.dynamics.name}
         )
@@ -130,29 +108,32 @@ class ModelService:
                 "the run that wrote it diverged)"
             ) from None
 
-    def _describe(self, manifest: dict[str, Any], convention: str) -> ModelInfo:
+    def _describe(self, manifest: CheckpointManifest) -> ModelInfo:
         """`GET /v1/model`: what is served, under which grid policy and limits."""
         settings = self.settings
         return ModelInfo(
             checkpoint=CheckpointInfo(
                 id=self.checkpoint_id,
-                format=str(manifest.get("format")),
-                created=manifest.get("created"),
-                epoch=manifest.get("epoch"),
-                untrained=bool(manifest.get("untrained", False)),
-                metrics=manifest.get("metrics") or {},
-                package_versions=manifest.get("package_versions") or {},
+                format=manifest.format,
+                created=manifest.created,
+                epoch=manifest.epoch,
+                untrained=manifest.untrained,
+                metrics=dict(manifest.metrics),
+                package_versions=dict(manifest.package_versions),
             ),
             variant=self.model.config.variant,
             margin=self.margin,
             dynamics=DynamicsInfo(
-                name=manifest["dynamics"]["name"],
+                name=manifest.geometry.dynamics.name,
                 parameters=self.dynamics.parameters(),
                 state_names=list(self.state_names),
                 control_names=list(getattr(self.dynamics, "control_names", ())),
             ),
             observation=ObservationInfo(
-                shape=list(self.shape), resolution=self.resolution, origin=list(self.origin), convention=convention
+                shape=list(self.shape),
+                resolution=self.resolution,
+                origin=list(self.origin),
+                convention=manifest.geometry.observation.convention,
             ),
             payload_format=PAYLOAD_FORMAT,
             grid_policy=GridPolicy(

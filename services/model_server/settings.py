@@ -16,9 +16,9 @@ from pathlib import Path
 from pydantic import Field, SecretStr, field_validator, model_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
-from orncbf.checkpoint import CheckpointError
-from orncbf.checkpoint_cache import default_cache_directory
-from orncbf.checkpoint_trust import check_pin
+from orncbf.checkpoints.cache import default_cache_directory
+from orncbf.checkpoints.format import CheckpointError
+from orncbf.checkpoints.trust import check_pin
 from schemas.serving import MAX_BATCH, MAX_STATES, UnknownCells
 
 

@@ -1,11 +1,12 @@
-"""Small untrained checkpoints for the evaluation tests (`orncbf.untrained`): real manifests, random weights."""
+"""Small untrained checkpoints for the evaluation tests (`orncbf.checkpoints.untrained`): real manifests,
+random weights."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
+from orncbf.checkpoints.untrained import untrained_geometry, write_untrained_checkpoint
 from orncbf.model import HyperNetworkConfig
-from orncbf.untrained import untrained_geometry, write_untrained_checkpoint
 
 SMALL_HYPER = HyperNetworkConfig(channels=(4, 8), pooled_size=2, latent_dim=16)
 

@@ -4,30 +4,31 @@ import hashlib
 import json
 import pickle
 import struct
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
 import torch
 
-from orncbf.checkpoint import (
-    MANIFEST,
-    TRAINING_JSON,
-    TRAINING_TENSORS,
-    WEIGHTS,
-    CheckpointError,
-    TrainingState,
-    load_checkpoint,
-    load_training_state,
-    read_manifest,
-    write_checkpoint,
-)
+from orncbf.checkpoints.format import MANIFEST, TRAINING_JSON, TRAINING_TENSORS, WEIGHTS, CheckpointError
+from orncbf.checkpoints.load import load_checkpoint, load_training_state
+from orncbf.checkpoints.manifest import TrainingRecord
+from orncbf.checkpoints.read import read_manifest
+from orncbf.checkpoints.records import DatasetRecord
+from orncbf.checkpoints.training_state import TrainingState
+from orncbf.checkpoints.untrained import untrained_geometry
+from orncbf.checkpoints.write import write_checkpoint
 from orncbf.dynamics import DubinsCar
 from orncbf.grid import StateGrid
 from orncbf.model import CBFModel, HyperNetworkConfig, MainNetworkSpec, ModelConfig
 
 GRID = StateGrid.for_costmap(DubinsCar(), (12, 12, 8), 0.1)
 SMALL = HyperNetworkConfig(channels=(4, 8), pooled_size=2, latent_dim=16)
-MANIFEST_FIELDS = {"dataset": {"uri": "memory://x", "spec_hash": "sha256:0"}, "metrics": {"val_loss": 0.5}}
+RECORD = TrainingRecord(
+    geometry=untrained_geometry(costmap_shape=(12, 12), resolution=0.1, patch=(4, 4)).record(),
+    dataset=DatasetRecord("memory://x", "sha256:0"),
+    metrics={"val_loss": 0.5},
+)
 
 
 def small_model(variant="orn", seed=0):
@@ -57,22 +58,22 @@ def checkpoint_dir(tmp_path):
     model = small_model()
     optimizer = trained_optimizer(model)
     return write_checkpoint(
-        tmp_path / "last", model, MANIFEST_FIELDS, TrainingState(3, 1e-3, 0.5, optimizer.state_dict())
+        tmp_path / "last", model, RECORD, TrainingState(3, 1e-3, 0.5, optimizer.state_dict())
     )
 
 
 @pytest.mark.parametrize("variant", ["orn", "on"])
 def test_round_trip_is_bit_exact(tmp_path, variant):
     model = small_model(variant)
-    write_checkpoint(tmp_path / "best", model, MANIFEST_FIELDS)
+    write_checkpoint(tmp_path / "best", model, RECORD)
     loaded = load_checkpoint(tmp_path / "best")
     assert loaded.model.config == model.config
     for name, tensor in model.state_dict().items():
         assert torch.equal(loaded.model.state_dict()[name], tensor), name
     with torch.no_grad():
         assert torch.equal(loaded.model(*inputs()), model.eval()(*inputs()))
-    assert loaded.manifest["variant"] == variant
-    assert loaded.manifest["dataset"] == MANIFEST_FIELDS["dataset"]
+    assert loaded.manifest.variant == variant
+    assert loaded.manifest.dataset == RECORD.dataset
 
 
 def test_manifest_hashes_every_file_and_records_versions(checkpoint_dir):
@@ -90,7 +91,7 @@ def test_manifest_hashes_every_file_and_records_versions(checkpoint_dir):
 def test_training_state_resumes_the_optimizer_exactly(tmp_path):
     model = small_model()
     optimizer = trained_optimizer(model)
-    write_checkpoint(tmp_path / "last", model, MANIFEST_FIELDS, TrainingState(3, 1e-3, None, optimizer.state_dict()))
+    write_checkpoint(tmp_path / "last", model, RECORD, TrainingState(3, 1e-3, None, optimizer.state_dict()))
     checkpoint, state = load_training_state(tmp_path / "last")
     assert (state.epoch, state.learning_rate, state.best_val_loss) == (3, 1e-3, None)
     resumed = small_model(seed=99)
@@ -107,7 +108,7 @@ def test_training_state_resumes_the_optimizer_exactly(tmp_path):
 
 
 def test_a_checkpoint_without_training_state_cannot_resume(tmp_path):
-    write_checkpoint(tmp_path / "best", small_model(), MANIFEST_FIELDS)
+    write_checkpoint(tmp_path / "best", small_model(), RECORD)
     with pytest.raises(CheckpointError, match="holds no training state"):
         load_training_state(tmp_path / "best")
 
@@ -175,16 +176,16 @@ def test_loading_unpickles_nothing(checkpoint_dir, monkeypatch):
 
 def test_rewriting_replaces_the_checkpoint_atomically(tmp_path):
     first, second = small_model(seed=0), small_model(seed=1)
-    write_checkpoint(tmp_path / "last", first, MANIFEST_FIELDS)
-    write_checkpoint(tmp_path / "last", second, {**MANIFEST_FIELDS, "epoch": 1})
+    write_checkpoint(tmp_path / "last", first, RECORD)
+    write_checkpoint(tmp_path / "last", second, replace(RECORD, epoch=1))
     loaded = load_checkpoint(tmp_path / "last")
-    assert loaded.manifest["epoch"] == 1
+    assert loaded.manifest.epoch == 1
     assert all(torch.equal(loaded.model.state_dict()[k], v) for k, v in second.state_dict().items())
     assert sorted(p.name for p in tmp_path.iterdir()) == ["last"]  # no temporary or .previous left
 
 
 def test_a_crash_between_the_renames_leaves_the_previous_checkpoint_readable(tmp_path):
-    write_checkpoint(tmp_path / "last", small_model(), MANIFEST_FIELDS)
+    write_checkpoint(tmp_path / "last", small_model(), RECORD)
     (tmp_path / "last").rename(tmp_path / "last.previous")  # the state right after the first rename
     directory, manifest, _ = read_manifest(tmp_path / "last")
     assert directory.name == "last.previous"
@@ -192,19 +193,15 @@ def test_a_crash_between_the_renames_leaves_the_previous_checkpoint_readable(tmp
 
 
 def test_a_manifest_naming_files_outside_the_checkpoint_is_refused_before_reading(tmp_path):
-    import hashlib
-    import json
-
-    from orncbf.checkpoint import CheckpointError, _canonical, read_manifest
-    from orncbf.untrained import write_untrained_checkpoint
+    from orncbf.checkpoints.manifest import manifest_sha256
+    from orncbf.checkpoints.untrained import write_untrained_checkpoint
 
     directory = write_untrained_checkpoint(tmp_path / "ckpt", hidden=(8,))
     secret = tmp_path / "secret.txt"
     secret.write_text("not yours")
     manifest = json.loads((directory / "manifest.json").read_text())
     manifest["files"]["../secret.txt"] = {"sha256": hashlib.sha256(b"not yours").hexdigest(), "bytes": 9}
-    manifest.pop("manifest_sha256")
-    manifest["manifest_sha256"] = hashlib.sha256(_canonical(manifest)).hexdigest()
+    manifest["manifest_sha256"] = manifest_sha256(manifest)
     (directory / "manifest.json").write_text(json.dumps(manifest))
     with pytest.raises(CheckpointError, match="file name '../secret.txt' is refused"):
         read_manifest(directory)

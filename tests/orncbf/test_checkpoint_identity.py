@@ -13,15 +13,19 @@ import threading
 import pytest
 import torch
 
-from orncbf.checkpoint import CheckpointError, load_checkpoint, read_manifest, write_checkpoint
-from orncbf.checkpoint_fetch import fetch_checkpoint, pull_checkpoint, verify_local
+from orncbf.checkpoints.fetch import fetch_checkpoint, pull_checkpoint
+from orncbf.checkpoints.format import CheckpointError
+from orncbf.checkpoints.load import load_checkpoint
+from orncbf.checkpoints.publish import publish
+from orncbf.checkpoints.read import read_manifest
+from orncbf.checkpoints.registry import RegistryError, resolve_checkpoint_uri
+from orncbf.checkpoints.untrained import write_untrained_checkpoint
+from orncbf.checkpoints.write import write_checkpoint
 from orncbf.cli.main import main
-from orncbf.registry import RegistryError, publish, resolve_checkpoint_uri
-from orncbf.untrained import write_untrained_checkpoint
 
 
 def checkpoint_id(directory):
-    return read_manifest(directory)[1]["manifest_sha256"]
+    return read_manifest(directory)[1].manifest_sha256
 
 
 @pytest.fixture
@@ -62,7 +66,7 @@ def test_a_registry_entry_whose_files_were_replaced_is_refused(checkpoints, tmp_
     entry = registry / "a" / "1"
     shutil.rmtree(entry)
     shutil.copytree(checkpoints[1], entry)  # a self-consistent checkpoint, but not the published one
-    verify_local(entry)  # on its own it verifies: only the registry's record can tell
+    read_manifest(entry)  # on its own it verifies: only the registry's record can tell
     with pytest.raises(CheckpointError, match="registry entry a@1"):
         pull_checkpoint(f"{registry}#a@1", tmp_path / "pulled")
     assert not (tmp_path / "pulled").exists()
@@ -155,12 +159,12 @@ def test_a_failed_fetch_keeps_the_last_verified_copy_and_names_the_network_error
     weights.write_bytes(weights.read_bytes()[:-8])  # the remote copy is now damaged
     with pytest.raises(CheckpointError, match="truncated.*last verified copy"):
         fetch_checkpoint(uri, tmp_path / "cache", allow_http=True)
-    assert checkpoint_id(verify_local(cached)) == good
+    assert checkpoint_id(cached) == good
     served.stop()
     with pytest.raises(CheckpointError, match="cannot connect") as refused:
         fetch_checkpoint(uri, tmp_path / "cache", allow_http=True)
     assert "missing" not in str(refused.value)
-    assert checkpoint_id(verify_local(cached)) == good
+    assert checkpoint_id(cached) == good
     assert sorted(p.name for p in cached.parent.iterdir()) == [cached.name]  # no staging left behind
 
 
@@ -180,9 +184,9 @@ def test_writes_and_fetches_sweep_stale_staging_directories(checkpoints, tmp_pat
     (stale / "weights.safetensors").write_bytes(b"\0" * 4096)  # what a killed write leaves
     other = run / ".best.tmp-deadbeef"
     other.mkdir()
-    model = load_checkpoint(checkpoints[0]).model
+    source = load_checkpoint(checkpoints[0])
     with torch.no_grad():
-        write_checkpoint(run / "last", model, {"untrained": True})
+        write_checkpoint(run / "last", source.model, source.manifest)
     assert sorted(p.name for p in run.iterdir()) == [".best.tmp-deadbeef", "last"]  # only last's staging
     served, _ = site
     cached = fetch_checkpoint(f"{served.url}/runs/best", tmp_path / "cache", allow_http=True)

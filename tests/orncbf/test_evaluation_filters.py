@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from orncbf.checkpoint import load_checkpoint
+from orncbf.checkpoints.load import load_checkpoint
 from orncbf.dynamics import DoubleIntegrator2D, DubinsCar
 from orncbf.evaluation import DubinsSDFCBF, ExponentialCBF, NoFilter
 from orncbf.evaluation.learned import LearnedCBF, ModelPayloads

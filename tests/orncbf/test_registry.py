@@ -9,10 +9,12 @@ import threading
 
 import pytest
 
-from orncbf.checkpoint import load_checkpoint, read_manifest
-from orncbf.checkpoint_fetch import fetch_checkpoint, pull_checkpoint
-from orncbf.registry import INDEX, RegistryError, publish, read_index, resolve_checkpoint_uri
-from orncbf.untrained import write_untrained_checkpoint
+from orncbf.checkpoints.fetch import fetch_checkpoint, pull_checkpoint
+from orncbf.checkpoints.load import load_checkpoint
+from orncbf.checkpoints.publish import publish
+from orncbf.checkpoints.read import read_manifest
+from orncbf.checkpoints.registry import INDEX, RegistryError, read_index, resolve_checkpoint_uri
+from orncbf.checkpoints.untrained import write_untrained_checkpoint
 
 
 @pytest.fixture
@@ -35,8 +37,8 @@ def test_publish_indexes_name_version_dataset_metrics_and_hashes(checkpoints, tm
         ("other", "1"),
     ]
     _, manifest, _ = read_manifest(checkpoints[0])
-    assert first["manifest_sha256"] == manifest["manifest_sha256"]
-    assert first["sha256"] == {name: listed["sha256"] for name, listed in manifest["files"].items()}
+    assert first["manifest_sha256"] == manifest.manifest_sha256
+    assert first["sha256"] == {name: listed.sha256 for name, listed in manifest.files.items()}
     assert set(first) >= {"name", "version", "path", "created", "dataset", "metrics", "sha256"}
     read_manifest(registry / "dubins-orn" / "1")  # a verbatim, verifiable copy
     # republishing a version replaces its entry instead of duplicating it
@@ -83,7 +85,7 @@ def http_registry(checkpoints, tmp_path):
 
 def test_pull_and_fetch_from_a_registry_served_over_http(http_registry, checkpoints, tmp_path):
     pulled = pull_checkpoint(f"{http_registry}#ci@1", tmp_path / "pulled", allow_http=True)
-    assert read_manifest(pulled)[1]["manifest_sha256"] == read_manifest(checkpoints[0])[1]["manifest_sha256"]
+    assert read_manifest(pulled)[1].manifest_sha256 == read_manifest(checkpoints[0])[1].manifest_sha256
     fetched = fetch_checkpoint(http_registry, tmp_path / "cache", allow_http=True)  # the newest entry
     load_checkpoint(fetched)
 

@@ -5,8 +5,10 @@ import json
 
 import pytest
 
-from orncbf.checkpoint import load_checkpoint, read_manifest
-from orncbf.registry import INDEX, publish, read_index, resolve_checkpoint_uri
+from orncbf.checkpoints.load import load_checkpoint
+from orncbf.checkpoints.publish import publish
+from orncbf.checkpoints.read import read_manifest
+from orncbf.checkpoints.registry import INDEX, read_index, resolve_checkpoint_uri
 from orncbf.store import DatasetReader
 from orncbf.training import fit
 from schemas.train import parse_train_spec
@@ -36,7 +38,7 @@ def test_entries_record_the_store_and_spec_hash_the_checkpoint_was_trained_on(re
     assert entry["dataset"] == stored
     [indexed] = json.loads((registry / INDEX).read_text())["checkpoints"]
     assert indexed["dataset"] == stored
-    assert indexed["metrics"] == read_manifest(trained[0])[1]["metrics"] and indexed["metrics"]["epoch"] == 0
+    assert indexed["metrics"] == read_manifest(trained[0])[1].metrics and indexed["metrics"]["epoch"] == 0
 
 
 def test_a_name_without_version_resolves_to_the_newest(trained, tmp_path):
@@ -50,5 +52,5 @@ def test_a_name_without_version_resolves_to_the_newest(trained, tmp_path):
     assert resolve_checkpoint_uri(str(registry)) == newest
     assert resolve_checkpoint_uri(f"{registry}#dubins-orn@1") == f"{registry}/dubins-orn/1"
     loaded = load_checkpoint(resolve_checkpoint_uri(f"{registry}#dubins-orn"))
-    assert loaded.manifest["manifest_sha256"] == read_manifest(trained[1])[1]["manifest_sha256"]
-    assert loaded.manifest["train_spec"]["seed"] == 1
+    assert loaded.manifest.manifest_sha256 == read_manifest(trained[1])[1].manifest_sha256
+    assert loaded.manifest.train_spec is not None and loaded.manifest.train_spec["seed"] == 1

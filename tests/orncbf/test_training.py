@@ -1,13 +1,15 @@
 """Training on a tiny real store: the loss falls, ORN's obstacle guarantee holds, checkpoints
 describe themselves, and a crashed run resumes to the same weights as an uninterrupted one."""
 
+import json
 import math
 
 import numpy as np
 import pytest
 import torch
 
-from orncbf.checkpoint import load_checkpoint, load_training_state
+from orncbf.checkpoints.format import MANIFEST
+from orncbf.checkpoints.load import load_checkpoint, load_training_state
 from orncbf.store import DatasetReader
 from orncbf.training import BEST, LAST, TrainingError, fit
 from orncbf.training.log import LOG_NAME, read_log
@@ -48,7 +50,8 @@ def test_checkpoints_carry_what_a_user_needs(reader, tmp_path):
     spec = parse_train_spec(tiny_spec(epochs=2))
     result = fit(spec, reader, tmp_path, progress=False)
     best, last = load_checkpoint(result.best), load_checkpoint(result.last)
-    manifest = last.manifest
+    manifest = json.loads((last.path / MANIFEST).read_text())  # as a user without orncbf reads it
+    assert last.manifest.to_dict() == manifest
     assert manifest["epoch"] == 1
     assert manifest["dynamics"] == {"name": "dubins_car", "parameters": {"max_turn_rate": 1.0, "speed": 0.5}}
     assert manifest["observation"]["shape"] == [16, 16]
@@ -61,7 +64,7 @@ def test_checkpoints_carry_what_a_user_needs(reader, tmp_path):
     assert manifest["train_spec"] == spec.model_dump(mode="json")
     assert manifest["metrics"] == result.records[-1]
     val_losses = [r["val_loss"] for r in result.records]
-    assert best.manifest["epoch"] == int(np.argmin(val_losses))
+    assert best.manifest.epoch == int(np.argmin(val_losses))
     assert read_log(tmp_path / LOG_NAME) == result.records
     # The checkpoint alone evaluates a sample: d̂ from the manifest's frame, no train spec needed.
     sample = reader.sample(0)
@@ -110,8 +113,8 @@ def test_a_crashed_run_resumes_to_the_weights_of_an_uninterrupted_one(reader, tm
     for mine, theirs in zip(log, uninterrupted.records, strict=True):
         assert mine["val_loss"] == theirs["val_loss"]
     assert (
-        load_checkpoint(tmp_path / "crashed" / BEST).manifest["epoch"]
-        == load_checkpoint(uninterrupted.best).manifest["epoch"]
+        load_checkpoint(tmp_path / "crashed" / BEST).manifest.epoch
+        == load_checkpoint(uninterrupted.best).manifest.epoch
     )
 
 

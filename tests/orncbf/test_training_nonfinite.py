@@ -13,7 +13,9 @@ import zarr
 from safetensors.torch import load as load_safetensors
 from safetensors.torch import save as save_safetensors
 
-from orncbf.checkpoint import CheckpointError, load_checkpoint, write_checkpoint
+from orncbf.checkpoints.format import CheckpointError
+from orncbf.checkpoints.load import load_checkpoint
+from orncbf.checkpoints.write import write_checkpoint
 from orncbf.cli.main import main
 from orncbf.store import DatasetReader, StoreError
 from orncbf.training import DatasetGeometry, TrainingError, fit
@@ -52,11 +54,12 @@ def test_orncbf_train_exits_2_on_a_diverging_run(store, tmp_path, capsys):
 
 
 def test_non_finite_weights_are_never_written(tmp_path):
-    model = load_checkpoint(small_checkpoint(tmp_path / "good")).model
+    good = load_checkpoint(small_checkpoint(tmp_path / "good"))
+    model = good.model
     with torch.no_grad():
         next(model.parameters()).view(-1)[0] = float("nan")
     with pytest.raises(CheckpointError, match="non-finite"):
-        write_checkpoint(tmp_path / "bad", model, {"untrained": True})
+        write_checkpoint(tmp_path / "bad", model, good.manifest)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["good"]
 
 

@@ -9,12 +9,15 @@ import numpy as np
 import pytest
 import torch
 
-from orncbf.checkpoint import WEIGHTS, load_checkpoint, read_manifest, write_checkpoint
+from orncbf.checkpoints.format import WEIGHTS
+from orncbf.checkpoints.load import load_checkpoint
+from orncbf.checkpoints.read import read_manifest
+from orncbf.checkpoints.write import write_checkpoint
 from orncbf.cli.main import main
 from orncbf.store import DatasetReader
 from orncbf.training.calibration import calibrate, unsafe_node_values
 from orncbf.training.geometry import DatasetGeometry
-from schemas.margin import SafetyMargin, margin_delta
+from schemas.margin import SafetyMargin
 from tests.orncbf.training_stores import cached_training_store, tiny_spec
 
 torch.set_num_threads(1)
@@ -43,18 +46,21 @@ def test_train_calibrates_best_and_last_on_the_validation_split(trained, store):
     reader = DatasetReader(store)
     for name in ("best", "last"):
         checkpoint = load_checkpoint(out / name)  # verifies every hash
-        margin = SafetyMargin.model_validate(checkpoint.manifest["margin"])
+        margin = checkpoint.manifest.margin
+        assert isinstance(margin, SafetyMargin)
         assert (margin.epsilon, margin.confidence, margin.samples.split) == (0.01, 0.95, "val")
         assert margin.samples.store == store and margin.samples.spec_hash == reader.attributes["spec_hash"]
-        split = checkpoint.manifest["dataset"]["split"]
-        validation = reader.split(split["val_fraction"], split["seed"])[1]
-        assert margin.samples.observations == len(validation) == checkpoint.manifest["dataset"]["validation_samples"]
+        dataset = checkpoint.manifest.dataset
+        assert dataset is not None and dataset.split is not None
+        validation = reader.split(dataset.split.val_fraction, dataset.split.seed)[1]
+        assert margin.samples.observations == len(validation) == dataset.validation_samples
         assert margin.costmaps == 2  # round(0.34 · 6) held-out costmaps, 8 augmented copies each
         again = calibrate(checkpoint.model, reader, validation, "val", 0.01, 0.95)
         assert again == margin
         h = unsafe_node_values(checkpoint.model, reader, validation, DatasetGeometry.from_reader(reader))
         assert margin.nodes == h.size and margin.false_safe == int((h - margin.delta > 0).sum())
-    assert printed["margin"] == read_manifest(out / "best")[1]["margin"]
+    best_margin = read_manifest(out / "best")[1].margin
+    assert best_margin is not None and printed["margin"] == best_margin.model_dump(mode="json")
 
 
 def test_train_without_calibration_writes_no_margin(store, tmp_path):
@@ -62,7 +68,8 @@ def test_train_without_calibration_writes_no_margin(store, tmp_path):
     spec.write_text(json.dumps(tiny_spec(epochs=1, calibration=None)))
     assert main(["train", str(spec), "--store", store, "--out", str(tmp_path / "run")]) == 0
     manifest = read_manifest(tmp_path / "run" / "best")[1]
-    assert "margin" not in manifest and margin_delta(manifest) == 0.0
+    assert manifest.margin is None and manifest.delta == 0.0
+    assert "margin" not in manifest.to_dict()
 
 
 def test_calibrate_rewrites_the_margin_in_place_and_keeps_the_weights(trained, store, tmp_path, capsys):
@@ -72,19 +79,21 @@ def test_calibrate_rewrites_the_margin_in_place_and_keeps_the_weights(trained, s
     assert main(["calibrate", str(checkpoint), "--store", store, "--epsilon", "0.05", "--confidence", "0.9"]) == 0
     printed = capsys.readouterr().out
     directory, manifest, files = read_manifest(checkpoint)  # hashes valid
-    margin = SafetyMargin.model_validate(manifest["margin"])
+    margin = manifest.margin
+    assert isinstance(margin, SafetyMargin)
     assert (margin.epsilon, margin.confidence, margin.samples.split) == (0.05, 0.9, "val")
     assert f"δ = {margin.delta:.6g} m" in printed and f"k/n = {margin.false_safe}/{margin.nodes}" in printed
     assert f"upper bound {margin.upper_bound:.4g}" in printed
     assert files[WEIGHTS] == before[2][WEIGHTS]
-    assert manifest["manifest_sha256"] != before[1]["manifest_sha256"]
-    assert {k: v for k, v in manifest.items() if k not in ("margin", "manifest_sha256")} == {
-        k: v for k, v in before[1].items() if k not in ("margin", "manifest_sha256")
+    assert manifest.manifest_sha256 != before[1].manifest_sha256
+    assert {k: v for k, v in manifest.to_dict().items() if k not in ("margin", "manifest_sha256")} == {
+        k: v for k, v in before[1].to_dict().items() if k not in ("margin", "manifest_sha256")
     }
     assert sorted(p.name for p in tmp_path.iterdir()) == ["best"]  # no staging or .previous left
 
     assert main(["calibrate", str(checkpoint), "--store", store, "--split", "all", "--epsilon", "0.05"]) == 0
-    everything = SafetyMargin.model_validate(read_manifest(checkpoint)[1]["margin"])
+    everything = read_manifest(checkpoint)[1].margin
+    assert everything is not None
     assert everything.samples.split == "all" and everything.samples.observations == 48 and everything.costmaps == 6
 
 
@@ -97,7 +106,8 @@ def test_calibrate_on_a_held_out_store_needs_split_all(trained, tmp_path, capsys
     assert len(error.splitlines()) == 1
     assert "split 'val' needs the store the checkpoint was trained on" in error and "use split 'all'" in error
     assert main(["calibrate", str(checkpoint), "--store", other, "--split", "all", "--epsilon", "0.2"]) == 0
-    margin = SafetyMargin.model_validate(read_manifest(checkpoint)[1]["margin"])
+    margin = read_manifest(checkpoint)[1].margin
+    assert margin is not None
     assert (margin.samples.store, margin.samples.observations, margin.costmaps) == (other, 2, 2)
 
 
@@ -130,4 +140,4 @@ def test_a_store_of_another_geometry_is_refused(trained, tmp_path, capsys):
     assert main(["calibrate", str(trained[0] / "best"), "--store", other, "--split", "all"]) == 2
     error = capsys.readouterr().err
     assert "does not fit the checkpoint: its observation is" in error
-    assert np.isfinite(margin_delta(read_manifest(trained[0] / "best")[1]))
+    assert np.isfinite(read_manifest(trained[0] / "best")[1].delta)

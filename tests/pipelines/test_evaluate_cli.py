@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from orncbf.checkpoint import load_checkpoint
+from orncbf.checkpoints.load import load_checkpoint
 from orncbf.cli.main import main
 from orncbf.dynamics import DubinsCar
 from orncbf.evaluation import Evaluation, LearnedSource, build_scenario

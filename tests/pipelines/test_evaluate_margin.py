@@ -6,7 +6,7 @@ import json
 import pytest
 import ray
 
-from orncbf.checkpoint import update_manifest
+from orncbf.checkpoints.write import update_manifest
 from orncbf.cli.main import main
 from schemas.margin import MarginSamples, SafetyMargin
 from tests.orncbf.evaluation_checkpoints import small_checkpoint
@@ -32,7 +32,7 @@ def checkpoint(tmp_path_factory):
         delta=CALIBRATED, epsilon=0.01, confidence=0.95, nodes=900, false_safe=1, upper_bound=0.0053, costmaps=5,
         samples=samples,
     )  # fmt: skip
-    return update_manifest(path, {"margin": margin.model_dump(mode="json")})
+    return update_manifest(path, margin=margin)
 
 
 def evaluate(tmp_path, checkpoint, name, *extra, spec=None):

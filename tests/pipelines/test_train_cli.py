@@ -13,7 +13,7 @@ import pytest
 import torch
 from PIL import Image
 
-from orncbf.checkpoint import load_checkpoint
+from orncbf.checkpoints.load import load_checkpoint
 from orncbf.cli.main import main
 from orncbf.store import DatasetReader
 from orncbf.training import fit

@@ -12,8 +12,10 @@ from http.server import SimpleHTTPRequestHandler, ThreadingHTTPServer
 import httpx
 import pytest
 
-from orncbf.checkpoint import CheckpointError, load_checkpoint
-from orncbf.checkpoint_fetch import pull_checkpoint, verify_local
+from orncbf.checkpoints.fetch import pull_checkpoint
+from orncbf.checkpoints.format import CheckpointError
+from orncbf.checkpoints.load import load_checkpoint
+from orncbf.checkpoints.read import read_manifest
 from orncbf.cli.main import main
 from tests.services.servers import REPOSITORY, ServerProcess, orncbf_command
 
@@ -22,7 +24,7 @@ AWS = {"AWS_ACCESS_KEY_ID": "testing", "AWS_SECRET_ACCESS_KEY": "testing", "AWS_
 
 
 def rehash(manifest):
-    """The manifest's own hash, as `orncbf.checkpoint` computes it: a crafted manifest that passes it."""
+    """The manifest's own hash, as `orncbf.checkpoints.manifest` computes it: a crafted manifest that passes it."""
     body = {k: v for k, v in manifest.items() if k != "manifest_sha256"}
     canonical = json.dumps(body, sort_keys=True, separators=(",", ":"), allow_nan=False).encode()
     return {**body, "manifest_sha256": hashlib.sha256(canonical).hexdigest()}
@@ -92,7 +94,7 @@ def s3(checkpoint):
 
 def test_pull_from_a_path_copies_and_verifies(checkpoint, tmp_path):
     target = pull_checkpoint(str(checkpoint), tmp_path / "copy")
-    assert same_files(checkpoint, target) and load_checkpoint(target).manifest["untrained"] is True
+    assert same_files(checkpoint, target) and load_checkpoint(target).manifest.untrained is True
     assert sorted(p.name for p in tmp_path.iterdir()) == ["copy"]  # no staging directory left behind
 
 
@@ -120,7 +122,7 @@ def test_names_that_would_escape_the_directory_are_refused_before_any_write(chec
         pull_checkpoint(str(source), inside / "ckpt")
     assert not (tmp_path / "target").exists()  # nothing written anywhere, no staging directory
     with pytest.raises(CheckpointError, match="refused"):
-        verify_local(source)  # serving it in place is refused the same way
+        read_manifest(source)  # serving it in place is refused the same way
 
 
 def test_altered_or_truncated_files_are_refused(checkpoint, tmp_path):

@@ -1,13 +1,16 @@
 """The safety margin δ from the manifest through `orncbf serve` (a real uvicorn on 127.0.0.1) to
 /v1/model and /v1/weights, into the numpy runtime: h equals the model's h − δ, as in-process."""
 
+import json
 import subprocess
 
 import numpy as np
 import pytest
 import torch
 
-from orncbf.checkpoint import load_checkpoint, update_manifest
+from orncbf.checkpoints.load import load_checkpoint
+from orncbf.checkpoints.manifest import manifest_sha256
+from orncbf.checkpoints.write import update_manifest
 from orncbf.client import ModelClient
 from orncbf.dynamics import make_dynamics
 from orncbf.evaluation.learned import ModelPayloads
@@ -35,7 +38,7 @@ MARGIN = SafetyMargin(
 def checkpoints(tmp_path_factory):
     root = tmp_path_factory.mktemp("margin")
     calibrated = small_checkpoint(root / "calibrated", seed=3)
-    update_manifest(calibrated, {"margin": MARGIN.model_dump(mode="json")})
+    update_manifest(calibrated, margin=MARGIN)
     return {"calibrated": calibrated, "plain": small_checkpoint(root / "plain", seed=3)}
 
 
@@ -94,7 +97,10 @@ def test_the_margin_goes_from_the_manifest_through_the_server_into_the_runtime(s
 
 def test_serving_a_checkpoint_with_a_bad_margin_exits_2_in_one_line(tmp_path):
     checkpoint = small_checkpoint(tmp_path / "bad")
-    update_manifest(checkpoint, {"margin": {**MARGIN.model_dump(mode="json"), "delta": -0.1}})
+    manifest = json.loads((checkpoint / "manifest.json").read_text())  # a margin no writer would write
+    manifest["margin"] = {**MARGIN.model_dump(mode="json"), "delta": -0.1}
+    manifest["manifest_sha256"] = manifest_sha256(manifest)
+    (checkpoint / "manifest.json").write_text(json.dumps(manifest))
     command = orncbf_command("serve", "--checkpoint", checkpoint, "--port", "0")
     done = subprocess.run(command, cwd=REPOSITORY, capture_output=True, text=True, timeout=120)
     assert done.returncode == 2

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 import torch
 
-from orncbf.checkpoint import load_checkpoint
+from orncbf.checkpoints.load import load_checkpoint
 from orncbf.client import ModelClient
 from orncbf.dynamics import make_dynamics
 from orncbf.occupancy_codecs import ros_message

@@ -1,9 +1,9 @@
 """An untrained checkpoint: a freshly initialised `CBFModel` written through the checkpoint API.
 
 Its manifest has the same dynamics, grid, observation and SDF records a trained one
-has (`DatasetGeometry.manifest`), so everything downstream of training (the model
+has (`DatasetGeometry.record`), so everything downstream of training (the model
 server, the client, the runtime) can be built, tested and benchmarked before a model
-is trained. Its h is meaningless as a safety certificate; `manifest["untrained"]` says so.
+is trained. Its h is meaningless as a safety certificate; `manifest.untrained` says so.
 """
 
 from __future__ import annotations
@@ -14,7 +14,8 @@ from typing import Any
 
 import torch
 
-from orncbf.checkpoint import write_checkpoint
+from orncbf.checkpoints.manifest import TrainingRecord
+from orncbf.checkpoints.write import write_checkpoint
 from orncbf.dynamics import make_dynamics
 from orncbf.grid import StateGrid, central_patch_slices
 from orncbf.model import CBFModel, HyperNetworkConfig, ModelConfig, Variant
@@ -57,13 +58,5 @@ def write_untrained_checkpoint(
     config = ModelConfig(variant, main, hyper or HyperNetworkConfig())
     torch.manual_seed(seed)
     model = CBFModel(config)
-    manifest = {
-        **geometry.manifest(),
-        "untrained": True,
-        "seed": seed,
-        "epoch": None,
-        "metrics": {},
-        "dataset": None,
-        "train_spec": None,
-    }
-    return write_checkpoint(directory, model, manifest)
+    record = TrainingRecord(geometry=geometry.record(), untrained=True, seed=seed)
+    return write_checkpoint(directory, model, record)

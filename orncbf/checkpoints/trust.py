@@ -12,13 +12,14 @@ refused unless the caller opts in.
 
 from __future__ import annotations
 
-import re
 from collections.abc import Mapping
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from orncbf.checkpoint import CheckpointError
+from orncbf.checkpoints.format import SHA256, CheckpointError
 
-SHA256 = re.compile(r"[0-9a-f]{64}")
+if TYPE_CHECKING:
+    from orncbf.checkpoints.manifest import CheckpointManifest
+
 PIN_PREFIX = "sha256:"
 
 
@@ -46,10 +47,10 @@ def check_transport(uri: str, allow_http: bool) -> None:
 
 
 def check_identity(
-    manifest: Mapping[str, Any], where: str, pin: str | None = None, entry: Mapping[str, Any] | None = None
+    manifest: CheckpointManifest, where: str, pin: str | None = None, entry: Mapping[str, Any] | None = None
 ) -> None:
     """Refuse a verified manifest that is not the pinned checkpoint or not the registry entry's."""
-    actual = manifest.get("manifest_sha256")
+    actual = manifest.manifest_sha256
     if pin is not None and actual != pin:
         raise CheckpointError(
             f"{where}: is checkpoint {str(actual)[:12]}..., not the pinned sha256:{pin[:12]}... "
@@ -59,7 +60,7 @@ def check_identity(
         return
     label = f"registry entry {entry.get('name')}@{entry.get('version')}"
     recorded = entry.get("sha256")
-    listed = {name: f.get("sha256") for name, f in dict(manifest.get("files") or {}).items() if isinstance(f, dict)}
+    listed = {name: f.sha256 for name, f in manifest.files.items()}
     if entry.get("manifest_sha256") != actual or (isinstance(recorded, Mapping) and dict(recorded) != listed):
         raise CheckpointError(
             f"{where}: does not match the {label} (the registry recorded checkpoint "

@@ -19,7 +19,7 @@ import stat
 import uuid
 from pathlib import Path
 
-from orncbf.checkpoint import CheckpointError
+from orncbf.checkpoints.format import CheckpointError
 
 STAGING_MARK = ".partial-"
 RETIRED_MARK = ".retired-"
