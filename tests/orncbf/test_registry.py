@@ -6,6 +6,7 @@ import json
 import subprocess
 import sys
 import threading
+from dataclasses import replace
 
 import pytest
 
@@ -13,8 +14,10 @@ from orncbf.checkpoints.fetch import fetch_checkpoint, pull_checkpoint
 from orncbf.checkpoints.load import load_checkpoint
 from orncbf.checkpoints.publish import publish
 from orncbf.checkpoints.read import read_manifest
+from orncbf.checkpoints.records import DatasetRecord
 from orncbf.checkpoints.registry import INDEX, RegistryError, read_index, resolve_checkpoint_uri
 from orncbf.checkpoints.untrained import write_untrained_checkpoint
+from orncbf.checkpoints.write import write_checkpoint
 
 
 @pytest.fixture
@@ -40,10 +43,23 @@ def test_publish_indexes_name_version_dataset_metrics_and_hashes(checkpoints, tm
     assert first["manifest_sha256"] == manifest.manifest_sha256
     assert first["sha256"] == {name: listed.sha256 for name, listed in manifest.files.items()}
     assert set(first) >= {"name", "version", "path", "created", "dataset", "metrics", "sha256"}
+    assert first["dataset"] == {"store": None, "spec_hash": None}  # an untrained checkpoint names no store
     read_manifest(registry / "dubins-orn" / "1")  # a verbatim, verifiable copy
     # republishing a version replaces its entry instead of duplicating it
     publish(checkpoints[1], registry, "other", "1")
     assert len(read_index(str(registry))["checkpoints"]) == 3
+
+
+def test_an_entry_records_the_store_the_checkpoint_was_trained_on(checkpoints, tmp_path):
+    source = load_checkpoint(checkpoints[0])
+    trained_on = DatasetRecord("s3://stores/dubins-100.zarr", "0123abcd", samples=64)
+    trained = write_checkpoint(tmp_path / "trained", source.model, replace(source.manifest, dataset=trained_on))
+    registry = tmp_path / "registry"
+    entry = publish(trained, registry, "dubins-orn", "1")
+    stored = {"store": "s3://stores/dubins-100.zarr", "spec_hash": "0123abcd"}
+    assert entry["dataset"] == stored
+    [indexed] = read_index(str(registry))["checkpoints"]
+    assert indexed["dataset"] == stored
 
 
 def test_references_resolve_to_the_named_or_newest_checkpoint(checkpoints, tmp_path):
