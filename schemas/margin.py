@@ -73,8 +73,3 @@ def manifest_margin(manifest: Mapping[str, Any]) -> SafetyMargin | None:
         )
         raise MarginError(f"the checkpoint's manifest has a bad margin ({problems})") from None
 
-
-def margin_delta(manifest: Mapping[str, Any]) -> float:
-    """δ of a manifest; 0 where it was never calibrated."""
-    margin = manifest_margin(manifest)
-    return 0.0 if margin is None else margin.delta

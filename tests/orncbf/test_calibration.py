@@ -17,7 +17,7 @@ from orncbf.training.calibration import (
     clopper_pearson_upper,
     fit_margin,
 )
-from schemas.margin import MarginError, manifest_margin, margin_delta
+from schemas.margin import MarginError, manifest_margin
 from schemas.train import parse_train_spec
 from tests.orncbf.training_stores import cached_training_store, tiny_spec
 
@@ -112,7 +112,8 @@ def test_a_manifest_margin_must_be_a_certificate():
         "delta": 0.1, "epsilon": 0.01, "confidence": 0.95, "nodes": 500, "false_safe": 0, "upper_bound": 0.006,
         "costmaps": 3, "samples": {"store": "s", "split": "val", "observations": 24},
     }  # fmt: skip
-    assert margin_delta({"margin": good}) == 0.1 and margin_delta({}) == 0.0
+    margin = manifest_margin({"margin": good})
+    assert margin is not None and margin.delta == 0.1 and manifest_margin({}) is None
     for change, message in (
         ({"upper_bound": 0.02}, "upper_bound = 0.02 exceeds epsilon = 0.01"),
         ({"false_safe": 501}, "false_safe = 501 must be <= nodes = 500"),
