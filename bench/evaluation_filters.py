@@ -14,10 +14,10 @@ from pathlib import Path
 
 import numpy as np
 import torch
-import yaml
 
 from orncbf.evaluation import Evaluation, LearnedSource, build_scenario
 from orncbf.sim import sensor_heading
+from schemas.base import read_spec_file
 from schemas.evaluation import parse_evaluation_spec
 
 torch.set_num_threads(1)
@@ -34,7 +34,7 @@ def main() -> None:
     parser.add_argument("--rebuilds", type=int, default=5)
     args = parser.parse_args()
     for preset, (path, prefix, filters) in PRESETS.items():
-        spec = parse_evaluation_spec(yaml.safe_load(Path(path).read_text()))
+        spec = parse_evaluation_spec(read_spec_file(path))
         learned = {v: LearnedSource(str(args.checkpoint_dir / f"{prefix}_{v}" / "best")) for v in ("orn", "on")}
         evaluation = Evaluation(spec, learned, filters)
         scenario = build_scenario(spec, spec.sets[0], 0, evaluation.dynamics)

@@ -17,12 +17,12 @@ import time
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 from orncbf.evaluation import Evaluation, LearnedSource, NoFilter, build_scenario
 from orncbf.evaluation.methods import build_planner
 from orncbf.evaluation.sdf_mpc import SDFMPC
 from orncbf.sim import Scenario, sensor_heading, simulate
+from schemas.base import read_spec_file
 from schemas.evaluation import parse_evaluation_spec
 
 BUDGET_MS = 50.0  # one replan of a 20 Hz planner
@@ -58,7 +58,7 @@ def main() -> None:
     parser.add_argument("--seconds", type=float, default=4.0, help="closed-loop seconds per scenario")
     parser.add_argument("--ticks", type=int, default=2000)
     args = parser.parse_args()
-    data = yaml.safe_load(Path("specs/evaluate/ground_robot.yaml").read_text())
+    data = read_spec_file("specs/evaluate/ground_robot.yaml")
     data.update(time_limit=args.seconds, sensor={**data["sensor"], "cells": 30, "resolution": 0.2})
     spec = parse_evaluation_spec(data)
     learned = {}

@@ -37,7 +37,6 @@ from typing import Any
 import numpy as np
 import torch
 import torch.nn.functional as F
-import yaml
 from torch.func import functional_call
 
 REPO = Path(__file__).parents[1]
@@ -55,9 +54,10 @@ def bench_store(cache: Path, costmaps: int) -> str:
     except StoreError:
         pass
     from pipelines.datagen.job import run_job
+    from schemas.base import read_spec_file
     from schemas.datagen import JobSpec
 
-    data = yaml.safe_load((REPO / "specs" / "dubins_tiny.yaml").read_text())
+    data = read_spec_file(REPO / "specs" / "dubins_tiny.yaml")
     data["name"] = f"dubins_tiny_{costmaps}"
     data["costmaps"]["count"] = costmaps
     began = time.perf_counter()

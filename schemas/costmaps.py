@@ -11,8 +11,9 @@ from __future__ import annotations
 
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, field_validator, model_validator
+from pydantic import Field, TypeAdapter, field_validator, model_validator
 
+from schemas.base import StrictModel
 from schemas.evaluation import World as EvaluationWorld
 
 FILE_SUFFIXES = (".npy", ".png", ".pgm", ".yaml", ".yml")
@@ -30,9 +31,7 @@ def _check_range(name: str, value: tuple[float, float], low: float = 0.0) -> tup
     return value
 
 
-class _CostmapSourceBase(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
-
+class _CostmapSourceBase(StrictModel):
     count: int = Field(ge=1, description="costmaps in the dataset; costmap k depends only on (seed, k)")
     size_m: float = Field(default=6.0, gt=0, description="side of the square window (m)")
     resolution: float = Field(default=0.06, gt=0, description="m per cell")

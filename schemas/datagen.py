@@ -18,8 +18,9 @@ from __future__ import annotations
 import re
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import Field, field_validator, model_validator
 
+from schemas.base import SpecError, StrictModel
 from schemas.costmaps import CostmapSource, paper_forest, paper_warehouse
 from schemas.grid import PAPER_GRID_SHAPES, GridSpec
 
@@ -33,11 +34,13 @@ PAPER_COSTMAPS = {"dubins_car": paper_warehouse, "double_integrator_2d": paper_f
 IMPORT_PATH = re.compile(r"^[A-Za-z_][\w.]*:[A-Za-z_][\w.]*$")
 
 
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+class JobSpecError(SpecError):
+    """An unreadable or invalid job spec; the message lists every problem, one per line."""
+
+    kind = "job spec"
 
 
-class DynamicsSpec(_Strict):
+class DynamicsSpec(StrictModel):
     name: str = Field(
         default="dubins_car", description="dubins_car, double_integrator_2d, or a user class as 'package.module:Class'"
     )
@@ -51,7 +54,7 @@ class DynamicsSpec(_Strict):
         return name
 
 
-class SolverSpec(_Strict):
+class SolverSpec(StrictModel):
     """How each costmap is solved (the defaults equal `orncbf.solver_settings.SolverSettings`)."""
 
     accuracy: Literal["low", "medium", "high", "very_high"] = "high"
@@ -60,11 +63,11 @@ class SolverSpec(_Strict):
     max_time: float = Field(default=20.0, gt=0, description="backward horizon (s); unconverged past it")
 
 
-class ShardSpec(_Strict):
+class ShardSpec(StrictModel):
     size: int = Field(default=10, ge=1, description="source costmaps per shard (the unit of work and of storage)")
 
 
-class WorkerSpec(_Strict):
+class WorkerSpec(StrictModel):
     """What each Ray worker reserves and how many threads its solver may use."""
 
     num_cpus: float = Field(default=1.0, gt=0, description="CPUs reserved per worker")
@@ -79,7 +82,7 @@ class WorkerSpec(_Strict):
         return self.jax_threads if self.jax_threads is not None else max(1, int(self.num_cpus))
 
 
-class JobSpec(_Strict):
+class JobSpec(StrictModel):
     name: str = Field(min_length=1, description="a label for the dataset")
     dynamics: DynamicsSpec = Field(default_factory=DynamicsSpec)
     grid: GridSpec = Field(description="state grid; default: the robot's paper grid")

@@ -12,7 +12,9 @@ from __future__ import annotations
 
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import Field, field_validator, model_validator
+
+from schemas.base import SpecError, StrictModel, validate_spec
 
 FILTERS: tuple[str, ...] = (
     "orn",
@@ -29,12 +31,10 @@ FILTERS: tuple[str, ...] = (
 )
 
 
-class EvaluationSpecError(ValueError):
+class EvaluationSpecError(SpecError):
     """An evaluation spec that does not validate; the message lists every problem."""
 
-
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    kind = "evaluation spec"
 
 
 def _range(name: str, value: tuple[float, float], low: float = 0.0) -> tuple[float, float]:
@@ -43,7 +43,7 @@ def _range(name: str, value: tuple[float, float], low: float = 0.0) -> tuple[flo
     return value
 
 
-class ForestWorld(_Strict):
+class ForestWorld(StrictModel):
     """Cylinders between start (0, 0) and goal (length, 0), centres uniform in the band
     x ∈ [margin, length − margin], |y| ≤ width/2. Give `radius` (paper in-domain: 0.5 m) or
     `radius_range` (out-of-domain: [0.2, 1.0])."""
@@ -78,7 +78,7 @@ class ForestWorld(_Strict):
         return radius, radius
 
 
-class WarehouseWorld(_Strict):
+class WarehouseWorld(StrictModel):
     """A walled hall [0, length] × [−width/2, width/2] with racks (long rectangles, along x or y)
     and boxes placed at random, start near x = start_x and goal near x = length − start_x,
     both at |y| ≤ lateral, and every element at least `gap` from the others. The first
@@ -129,7 +129,7 @@ class WarehouseWorld(_Strict):
 World = Annotated[ForestWorld | WarehouseWorld, Field(discriminator="kind")]
 
 
-class ScenarioSet(_Strict):
+class ScenarioSet(StrictModel):
     name: str = Field(min_length=1, pattern=r"^[A-Za-z0-9_.-]+$")
     count: int = Field(ge=1, description="scenarios in the set")
     seed: int = Field(default=0, ge=0)
@@ -141,7 +141,7 @@ class ScenarioSet(_Strict):
         return {"kind": "forest", **value} if isinstance(value, dict) and "kind" not in value else value
 
 
-class SensorSpec(_Strict):
+class SensorSpec(StrictModel):
     """The local occupancy grid. `cells`/`resolution` default to the checkpoint's observation."""
 
     rate_hz: float = Field(default=5.0, gt=0, description="observation rate (paper: 5 Hz quadcopter, 20 Hz ground)")
@@ -153,7 +153,7 @@ class SensorSpec(_Strict):
     near_field_m: float = Field(default=0.5, ge=0, description="always-known radius with a limited field of view")
 
 
-class ControlSpec(_Strict):
+class ControlSpec(StrictModel):
     rate_hz: float = Field(default=200.0, gt=0, description="filter (and integration) rate")
     alpha: float = Field(default=0.7, ge=0, description="k in α(h) = k·h (paper: 0.7 quadcopter, 2.6 ground)")
     ecbf_gains: tuple[float, float] = Field(default=(1.0, 2.0), description="ECBF K = [k0, k1] on [h, ḣ]")
@@ -169,7 +169,7 @@ class ControlSpec(_Strict):
         return value
 
 
-class OracleSpec(_Strict):
+class OracleSpec(StrictModel):
     """The per-observation HJ solve. `nodes`: grid nodes of the non-positional dims
     (None: the checkpoint's, else 18 headings or 11×11 velocities). It is slow (one HJ
     solve per observation), so `scenarios` caps how many scenarios per set it runs."""
@@ -183,7 +183,7 @@ class OracleSpec(_Strict):
     patch: tuple[int, int] = Field(default=(8, 8), description="positional patch checked for convergence")
 
 
-class StallSpec(_Strict):
+class StallSpec(StrictModel):
     """The stalled outcome (`orncbf.sim.StallRule`): the robot's mean speed over the last
     `duration` s, from its positions, below `speed` while away from the goal (the LQR + CBF-QP
     deadlock). 0.05 m/s over 3 s: a robot at rest or chattering in place; no robot on its way
@@ -196,7 +196,7 @@ class StallSpec(_Strict):
     )
 
 
-class MPCSpec(_Strict):
+class MPCSpec(StrictModel):
     """The SDF-MPC and DCBF-MPC planners (`orncbf.evaluation.sdf_mpc`; paper sec. V-B: 0.1 s steps,
     replanned at 20 Hz). Every method with a planner runs once per horizon in `horizons`."""
 
@@ -220,12 +220,12 @@ class MPCSpec(_Strict):
         return horizons
 
 
-class DynamicsSpec(_Strict):
+class DynamicsSpec(StrictModel):
     name: str = "double_integrator_2d"
     parameters: dict[str, float] = Field(default_factory=dict)
 
 
-class EvaluationSpec(_Strict):
+class EvaluationSpec(StrictModel):
     name: str = Field(default="evaluation", min_length=1)
     dynamics: DynamicsSpec = DynamicsSpec()
     robot_radius: float = Field(default=0.0, ge=0, description="collision radius of the robot (m)")
@@ -247,13 +247,6 @@ class EvaluationSpec(_Strict):
     trajectory_plots: int = Field(default=3, ge=0, description="scenarios per set drawn with their observations")
     series_rate_hz: float = Field(default=20.0, gt=0, description="h and state kept at this rate in results.json")
 
-    @field_validator("filters", mode="before")
-    @classmethod
-    def _yaml_booleans(cls, filters: Any) -> Any:
-        if isinstance(filters, list | tuple) and any(isinstance(f, bool) for f in filters):
-            raise ValueError(f"filters {list(filters)} holds a boolean: YAML reads a bare on as true, quote it ('on')")
-        return filters
-
     @field_validator("filters")
     @classmethod
     def _known_filters(cls, filters: tuple[str, ...]) -> tuple[str, ...]:
@@ -270,17 +263,6 @@ class EvaluationSpec(_Strict):
         return self
 
 
-def parse_evaluation_spec(data: Any) -> EvaluationSpec:
+def parse_evaluation_spec(data: Any, source: str | None = None) -> EvaluationSpec:
     """Validate a mapping (from YAML or JSON), or raise EvaluationSpecError listing every problem."""
-    if not isinstance(data, dict):
-        raise EvaluationSpecError(f"an evaluation spec must be a mapping of fields, got {type(data).__name__}")
-    try:
-        return EvaluationSpec.model_validate(data)
-    except ValidationError as error:
-        lines = []
-        for problem in error.errors():
-            field = ".".join(str(part) for part in problem["loc"]) or "(top level)"
-            message = problem["msg"].removeprefix("Value error, ")
-            got = "" if problem["type"] == "missing" else f" (got {problem['input']!r:.80})"
-            lines.append(f"  {field}: {message}{got}")
-        raise EvaluationSpecError(f"evaluation spec: {len(lines)} problem(s)\n" + "\n".join(lines)) from None
+    return validate_spec(EvaluationSpec, data, EvaluationSpecError, source)

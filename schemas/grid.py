@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator
+from pydantic import Field, field_validator
+
+from schemas.base import StrictModel
 
 PAPER_GRID_SHAPES: dict[str, tuple[int, ...]] = {
     "dubins_car": (100, 100, 30),
@@ -10,12 +12,10 @@ PAPER_GRID_SHAPES: dict[str, tuple[int, ...]] = {
 }
 
 
-class GridSpec(BaseModel):
+class GridSpec(StrictModel):
     """Nodes per state dim. The positional dims (first two) must equal the costmap's
     cells per side, because positional nodes sit on cell centres; the others span the
     dynamics' bounds. `patch` is the central positional window that is stored."""
-
-    model_config = ConfigDict(extra="forbid", frozen=True)
 
     shape: tuple[int, ...] = Field(description="nodes per state dim, e.g. (100, 100, 30)")
     patch: tuple[int, int] = Field(default=(16, 16), description="central positional patch (nodes)")

@@ -16,7 +16,9 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import ConfigDict, Field, ValidationError, model_validator
+
+from schemas.base import StrictModel, describe_problems
 
 Split = Literal["val", "all"]
 
@@ -25,11 +27,13 @@ class MarginError(ValueError):
     """A manifest `margin` object that does not validate."""
 
 
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+class _Finite(StrictModel):
+    """A certificate holds numbers only: no NaN or infinity."""
+
+    model_config = ConfigDict(allow_inf_nan=False)
 
 
-class MarginSamples(_Strict):
+class MarginSamples(_Finite):
     """Where the calibration samples came from."""
 
     store: str = Field(description="the dataset store's URI")
@@ -38,7 +42,7 @@ class MarginSamples(_Strict):
     observations: int = Field(ge=1, description="samples (observations, augmented copies included)")
 
 
-class SafetyMargin(_Strict):
+class SafetyMargin(_Finite):
     """δ and its certificate (see the module docstring)."""
 
     delta: float = Field(ge=0, description="metres subtracted from h: the filter uses h − δ")
@@ -67,10 +71,7 @@ def manifest_margin(manifest: Mapping[str, Any]) -> SafetyMargin | None:
     try:
         return SafetyMargin.model_validate(entry)
     except ValidationError as error:
-        problems = "; ".join(
-            f"{'.'.join(str(p) for p in problem['loc']) or '(top level)'}: {problem['msg']}"
-            for problem in error.errors()
-        )
+        problems = "; ".join(describe_problems(error, SafetyMargin))
         raise MarginError(f"the checkpoint's manifest has a bad margin ({problems})") from None
 
 

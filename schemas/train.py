@@ -11,20 +11,20 @@ own arguments happen when the model is built (their errors name the field).
 
 from __future__ import annotations
 
-from typing import Any, Literal, get_args
+from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import Field, field_validator, model_validator
+
+from schemas.base import SpecError, StrictModel, validate_spec
 
 
-class TrainSpecError(ValueError):
+class TrainSpecError(SpecError):
     """A train spec that does not validate; the message lists every problem."""
 
-
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    kind = "train spec"
 
 
-class LossSpec(_Strict):
+class LossSpec(StrictModel):
     """RWMSE w(V) = 1 + α·exp(−β·V²) (`orncbf.losses`), or plain MSE."""
 
     name: Literal["rwmse", "mse"] = "rwmse"
@@ -35,13 +35,13 @@ class LossSpec(_Strict):
     )
 
 
-class OptimizerSpec(_Strict):
+class OptimizerSpec(StrictModel):
     name: Literal["adam"] = "adam"
     lr: float = Field(default=1e-4, gt=0)
     weight_decay: float = Field(default=0.0, ge=0)
 
 
-class ScheduleSpec(_Strict):
+class ScheduleSpec(StrictModel):
     """Multi-step decay: the learning rate is multiplied by `gamma` at each milestone epoch."""
 
     milestones: tuple[int, ...] = (85, 95)
@@ -55,7 +55,7 @@ class ScheduleSpec(_Strict):
         return milestones
 
 
-class HyperOptions(_Strict):
+class HyperOptions(StrictModel):
     """`orncbf.model.HyperNetworkConfig` fields; None keeps the library default."""
 
     channels: tuple[int, ...] | None = None
@@ -65,7 +65,7 @@ class HyperOptions(_Strict):
     occupancy_channel: bool | None = None
 
 
-class MainOptions(_Strict):
+class MainOptions(StrictModel):
     """The main network's widths and ω0 (None: library default), and its input featurisation:
     `normalised` maps θ to (cos θ, sin θ) and every other state onto [−1, 1] over the
     training patch; `raw` feeds the state as it is (the ablation)."""
@@ -75,12 +75,12 @@ class MainOptions(_Strict):
     inputs: Literal["normalised", "raw"] = "normalised"
 
 
-class ModelOptions(_Strict):
+class ModelOptions(StrictModel):
     main: MainOptions = MainOptions()
     hyper: HyperOptions = HyperOptions()
 
 
-class CalibrationSpec(_Strict):
+class CalibrationSpec(StrictModel):
     """The safety margin δ chosen at the end of training on the validation split
     (`orncbf.training.calibration`): the smallest δ ≥ 0 whose false-safe rate of h − δ at
     the patch nodes has a one-sided Clopper-Pearson upper bound at `confidence` ≤ `epsilon`."""
@@ -89,7 +89,7 @@ class CalibrationSpec(_Strict):
     confidence: float = Field(default=0.95, gt=0, lt=1, description="of the Clopper-Pearson upper bound")
 
 
-class TrainSpec(_Strict):
+class TrainSpec(StrictModel):
     """One training run. `num_workers` > 1 runs Ray Train (the CLI's --workers overrides it)."""
 
     name: str = Field(default="orncbf", min_length=1)
@@ -115,16 +115,6 @@ class TrainSpec(_Strict):
     device: Literal["auto", "cpu", "cuda"] = "auto"
     tensorboard: bool = Field(default=True, description="also log TensorBoard scalars when a SummaryWriter imports")
 
-    @field_validator("variant", mode="before")
-    @classmethod
-    def _yaml_on_is_true(cls, value: Any) -> Any:
-        if isinstance(value, bool):
-            raise ValueError(
-                f"must be 'orn' or 'on', got the boolean {value} "
-                '(YAML 1.1 reads a bare on as true: write variant: "on")'
-            )
-        return value
-
     @model_validator(mode="after")
     def _batch_fits_the_workers(self) -> TrainSpec:
         if self.batch_size < self.num_workers:
@@ -135,38 +125,6 @@ class TrainSpec(_Strict):
         return self
 
 
-def parse_train_spec(data: Any) -> TrainSpec:
+def parse_train_spec(data: Any, source: str | None = None) -> TrainSpec:
     """Validate a mapping (from YAML or JSON) into a TrainSpec, or raise TrainSpecError listing every problem."""
-    if data is None:
-        data = {}
-    if not isinstance(data, dict):
-        raise TrainSpecError(f"a train spec must be a mapping of fields, got {type(data).__name__}")
-    try:
-        return TrainSpec.model_validate(data)
-    except ValidationError as error:
-        raise TrainSpecError(describe_problems("train spec", error)) from None
-
-
-def describe_problems(label: str, error: ValidationError) -> str:
-    """Every problem of a pydantic ValidationError as 'field: message (got value)', one per line."""
-    lines = []
-    for problem in error.errors():
-        field = ".".join(str(part) for part in problem["loc"]) or "(top level)"
-        message = problem["msg"].removeprefix("Value error, ")
-        if problem["type"] == "extra_forbidden":
-            message = f"unknown field; accepted: {_accepted_fields(problem['loc'][:-1])}"
-        got = "" if problem["type"] == "missing" else f" (got {problem['input']!r})"
-        lines.append(f"  {field}: {message}{got}")
-    return f"{label}: {len(lines)} problem{'s' if len(lines) != 1 else ''}\n" + "\n".join(lines)
-
-
-def _accepted_fields(location: tuple[Any, ...]) -> list[str]:
-    """The field names of the (nested) TrainSpec model at `location`."""
-    model: Any = TrainSpec
-    for part in location:
-        annotation = model.model_fields[part].annotation if part in getattr(model, "model_fields", {}) else None
-        annotation = next((a for a in get_args(annotation) if a is not type(None)), annotation)  # X | None
-        if not (isinstance(annotation, type) and issubclass(annotation, BaseModel)):
-            return []
-        model = annotation
-    return sorted(model.model_fields)
+    return validate_spec(TrainSpec, data, TrainSpecError, source)

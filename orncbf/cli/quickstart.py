@@ -101,11 +101,10 @@ def training_finished(train_dir: Path, spec_path: Path) -> bool:
     """True when `last/` was trained from this spec (up to what a resume may change) and
     reached its last epoch, and `best/` exists. A run from other specs is not reused: the
     resume that follows refuses it with the differing fields."""
-    import yaml
-
     from orncbf.checkpoint import CheckpointError, read_manifest
     from orncbf.training.run import unresumable_changes
-    from schemas.train import parse_train_spec
+    from schemas.base import read_spec_file
+    from schemas.train import TrainSpecError, parse_train_spec
 
     if not (train_dir / "best").is_dir():
         return False
@@ -113,7 +112,7 @@ def training_finished(train_dir: Path, spec_path: Path) -> bool:
         _, manifest, _ = read_manifest(train_dir / "last")
     except (CheckpointError, FileNotFoundError):
         return False
-    spec = parse_train_spec(yaml.safe_load(spec_path.read_text()) or {})
+    spec = parse_train_spec(read_spec_file(spec_path, TrainSpecError), source=str(spec_path))
     same = not unresumable_changes(manifest.get("train_spec", {}), spec)
     return same and int(manifest.get("epoch", -1)) >= spec.epochs - 1
 

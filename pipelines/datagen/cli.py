@@ -12,8 +12,8 @@ import sys
 from typing import Any
 
 from orncbf.store.owner_lock import STALE_AFTER_S
-from pipelines.datagen.validation import SpecError, load_spec, parse_spec
-from schemas.datagen import JobSpec
+from pipelines.datagen.validation import load_spec, parse_spec
+from schemas.datagen import JobSpec, JobSpecError
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -83,9 +83,9 @@ def spec_of(args: argparse.Namespace) -> JobSpec:
         try:
             data = json.loads(args.spec_json)
         except json.JSONDecodeError as error:
-            raise SpecError("--spec-json", [f"not valid JSON: {error}"]) from None
+            raise JobSpecError([f"not valid JSON: {error}"], source="--spec-json") from None
         if not isinstance(data, dict):
-            raise SpecError("--spec-json", ["the top level must be a mapping of fields"])
+            raise JobSpecError(["the top level must be a mapping of fields"], source="--spec-json")
         return parse_spec(data, source="--spec-json")
     return load_spec(args.spec)
 

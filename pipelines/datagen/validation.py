@@ -9,12 +9,10 @@ sources load. A problem names the field, the value and what is accepted.
 
 from __future__ import annotations
 
-import json
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-import yaml
 from pydantic import BaseModel, TypeAdapter, ValidationError
 
 from orncbf.costmaps import CostmapError, CostmapSampler
@@ -22,59 +20,15 @@ from orncbf.costmaps.map_files import MapFilesError
 from orncbf.dynamics import ControlAffineDynamics, DynamicsError, make_dynamics
 from orncbf.grid import GridError, StateGrid, central_patch_slices
 from orncbf.store import DatasetLayout, StoreError
-from schemas.costmaps import COSTMAP_SOURCE, FilesSource, ForestSource, ScenesSource, WarehouseSource
-from schemas.datagen import DynamicsSpec, JobSpec, ShardSpec, SolverSpec, WorkerSpec, with_paper_defaults
-from schemas.evaluation import ForestWorld, WarehouseWorld
+from schemas.base import describe_problems, read_spec_file
+from schemas.costmaps import COSTMAP_SOURCE, FilesSource, ScenesSource
+from schemas.datagen import DynamicsSpec, JobSpec, JobSpecError, with_paper_defaults
 from schemas.grid import GridSpec
-
-SPEC_SUFFIXES = (".yaml", ".yml", ".json")
-COSTMAP_SOURCE_TAGS = ("forest", "warehouse", "files", "scenes")
-# Which model a field path lands in, to list the accepted keys of an unknown one.
-SECTION_MODELS: dict[str, type[BaseModel]] = {
-    "dynamics": DynamicsSpec,
-    "grid": GridSpec,
-    "solver": SolverSpec,
-    "shards": ShardSpec,
-    "workers": WorkerSpec,
-    "forest": ForestSource,
-    "warehouse": WarehouseSource,
-    "files": FilesSource,
-    "scenes": ScenesSource,
-}
-# The worlds of a scenes source, by their `kind` tag.
-WORLD_MODELS: dict[str, type[BaseModel]] = {"forest": ForestWorld, "warehouse": WarehouseWorld}
-
-
-class SpecError(ValueError):
-    """An unreadable or invalid job spec; the message lists every problem, one per line."""
-
-    def __init__(self, source: str, problems: list[str]) -> None:
-        self.source = source
-        self.problems = problems
-        count = f"{len(problems)} problem{'s' if len(problems) != 1 else ''}"
-        super().__init__(f"invalid job spec {source} ({count}):\n" + "\n".join(f"  - {p}" for p in problems))
-
-
-def read_spec_file(path: str | Path) -> dict[str, Any]:
-    """The mapping in a .yaml/.yml/.json spec file."""
-    path = Path(path)
-    if path.suffix.lower() not in SPEC_SUFFIXES:
-        raise SpecError(str(path), [f"file type {path.suffix or '(none)'!r}: a spec is one of {list(SPEC_SUFFIXES)}"])
-    try:
-        text = path.read_text()
-    except OSError as error:
-        raise SpecError(str(path), [f"cannot read the file ({error.strerror or error})"]) from None
-    try:
-        data = json.loads(text) if path.suffix.lower() == ".json" else yaml.safe_load(text)
-    except (json.JSONDecodeError, yaml.YAMLError) as error:
-        raise SpecError(str(path), [f"not valid {path.suffix[1:].upper()}: {str(error).splitlines()[0]}"]) from None
-    if not isinstance(data, dict):
-        raise SpecError(str(path), [f"the top level must be a mapping of fields, got {type(data).__name__}"])
-    return data
 
 
 def load_spec(path: str | Path) -> JobSpec:
-    return parse_spec(with_map_paths_from(read_spec_file(path), Path(path).parent), source=str(path))
+    data = read_spec_file(path, JobSpecError)
+    return parse_spec(with_map_paths_from(data, Path(path).parent), source=str(path))
 
 
 def with_map_paths_from(data: dict[str, Any], folder: Path) -> dict[str, Any]:
@@ -91,16 +45,16 @@ def with_map_paths_from(data: dict[str, Any], folder: Path) -> dict[str, Any]:
 
 
 def parse_spec(data: dict[str, Any], source: str = "<spec>") -> JobSpec:
-    """The checked spec, or a `SpecError` listing every problem of both passes."""
+    """The checked spec, or a `JobSpecError` listing every problem of both passes."""
     problems: list[str] = []
     spec: JobSpec | None = None
     try:
         spec = JobSpec.model_validate(data)
     except ValidationError as error:
-        problems.extend(_describe(e) for e in error.errors())
+        problems.extend(describe_problems(error, JobSpec))
     problems.extend(problem for problem in cross_check(data) if problem not in problems)
     if problems:
-        raise SpecError(source, problems)
+        raise JobSpecError(problems, source=source)
     assert spec is not None
     return resolved(spec)
 
@@ -182,44 +136,3 @@ def _section(model: type[BaseModel] | TypeAdapter[Any], value: Any) -> Any:
         return validate(value)
     except ValidationError:
         return None
-
-
-def _describe(error: Any) -> str:
-    """One pydantic error as 'field.path: what is wrong (got value)'."""
-    loc, model = _written_path([str(part) for part in error["loc"]])
-    path = ".".join(loc) or "(top level)"
-    kind = error["type"]
-    if kind == "missing":
-        return f"{path}: required, but missing"
-    if kind == "extra_forbidden":
-        model = model if len(loc) > 1 else JobSpec
-        accepted = f"; accepted: {sorted(model.model_fields)}" if model is not None else ""
-        return f"{path}: unknown field (got {_short(error['input'])}){accepted}"
-    tag, tags = ("kind", list(WORLD_MODELS)) if loc[-1:] == ["world"] else ("source", list(COSTMAP_SOURCE_TAGS))
-    if kind == "union_tag_not_found":
-        return f"{path}.{tag}: required, one of {tags}"
-    if kind == "union_tag_invalid":
-        return f"{path}.{tag}: got {_short(error['ctx']['tag'])}, expected one of {tags}"
-    message = str(error["msg"]).removeprefix("Value error, ")
-    return f"{path}: {message} (got {_short(error['input'])})"
-
-
-def _written_path(loc: list[str]) -> tuple[list[str], type[BaseModel] | None]:
-    """`loc` without the union tags pydantic inserts (`costmaps.<source>`, `world.<kind>`), which
-    are not fields the user wrote, and the model that holds its last field."""
-    path: list[str] = []
-    model = SECTION_MODELS.get(loc[0]) if loc else None
-    for part in loc:
-        parent = path[-1] if path else None
-        if parent == "costmaps" and part in SECTION_MODELS:
-            model = SECTION_MODELS[part]
-        elif parent == "world" and part in WORLD_MODELS:
-            model = WORLD_MODELS[part]
-        else:
-            path.append(part)
-    return path, model
-
-
-def _short(value: Any, limit: int = 120) -> str:
-    text = repr(value)
-    return text if len(text) <= limit else text[: limit - 3] + "..."

@@ -8,12 +8,12 @@ Every argument, the spec and the filter list are checked before Ray starts.
 from __future__ import annotations
 
 import argparse
-import json
 import math
 from pathlib import Path
 from typing import Any
 
-from schemas.evaluation import FILTERS, EvaluationSpec, parse_evaluation_spec
+from schemas.base import read_spec_file
+from schemas.evaluation import FILTERS, EvaluationSpec, EvaluationSpecError, parse_evaluation_spec
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -38,18 +38,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def load_spec(path: Path) -> EvaluationSpec:
-    if not path.is_file():
-        raise FileNotFoundError(f"spec {str(path)!r} does not exist")
-    text = path.read_text()
-    if path.suffix in (".yaml", ".yml"):
-        import yaml
-
-        data = yaml.safe_load(text)
-    elif path.suffix == ".json":
-        data = json.loads(text)
-    else:
-        raise ValueError(f"spec {str(path)!r}: expected a .yaml, .yml or .json file")
-    return parse_evaluation_spec(data)
+    return parse_evaluation_spec(read_spec_file(path, EvaluationSpecError), source=str(path))
 
 
 def adjusted(spec: EvaluationSpec, args: argparse.Namespace) -> EvaluationSpec:

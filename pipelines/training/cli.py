@@ -12,11 +12,12 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from schemas.base import read_spec_file
 from schemas.train import TrainSpec, TrainSpecError, parse_train_spec
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("spec", type=Path, help="train spec (YAML or JSON); see schemas/train.py")
+    parser.add_argument("spec", type=Path, help="train spec (.yaml, .yml or .json); see schemas/train.py")
     parser.add_argument("--store", required=True, help="dataset store: a local path or an fsspec URL (s3://...)")
     parser.add_argument("--out", required=True, type=Path, help="run directory: best/, last/, train_log.jsonl")
     parser.add_argument("--workers", type=int, help="Ray Train workers (overrides the spec's num_workers)")
@@ -31,17 +32,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def load_spec(path: Path, workers: int | None) -> TrainSpec:
-    import yaml
-
-    try:
-        data = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as error:
-        raise TrainSpecError(f"{path}: not valid YAML/JSON ({error})") from None
+    data = read_spec_file(path, TrainSpecError)
     if workers is not None:
         if workers < 1:
-            raise TrainSpecError(f"--workers must be >= 1, got {workers}")
-        data = {**(data or {}), "num_workers": workers}
-    return parse_train_spec(data)
+            raise ValueError(f"--workers must be >= 1, got {workers}")
+        data = {**data, "num_workers": workers}
+    return parse_train_spec(data, source=str(path))
 
 
 def run(args: argparse.Namespace) -> int:

@@ -117,7 +117,7 @@ def test_a_manifest_margin_must_be_a_certificate():
         ({"upper_bound": 0.02}, "upper_bound = 0.02 exceeds epsilon = 0.01"),
         ({"false_safe": 501}, "false_safe = 501 must be <= nodes = 500"),
         ({"delta": math.inf}, "delta: Input should be a finite number"),
-        ({"margin": 1}, "margin: Extra inputs are not permitted"),
+        ({"margin": 1}, r"margin: unknown field; accepted: \['confidence', 'costmaps', 'delta'"),
     ):
         with pytest.raises(MarginError, match=message):
             manifest_margin({"margin": {**good, **change}})

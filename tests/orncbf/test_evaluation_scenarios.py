@@ -83,5 +83,5 @@ def test_invalid_specs_name_the_field():
         spec_with({"kind": "forest"}, filters=["orn", True])
     with pytest.raises(EvaluationSpecError, match="set names"):
         parse_evaluation_spec({"sets": [{"name": "a", "count": 1}, {"name": "a", "count": 2}]})
-    with pytest.raises(EvaluationSpecError, match="sets.0.world: Input tag 'moon' .* 'forest', 'warehouse'"):
+    with pytest.raises(EvaluationSpecError, match=r"sets.0.world.kind: got 'moon', expected one of \['forest', 'wareh"):
         spec_with({"kind": "moon"})

@@ -85,7 +85,7 @@ def test_bad_stall_rules_are_refused(speed, duration):
     [
         ({"speed": 0.0}, "stall.speed: Input should be greater than 0"),
         ({"duration": "nan"}, "stall.duration: Input should be a finite number"),
-        ({"speeed": 0.1}, "stall.speeed: Extra inputs are not permitted"),
+        ({"speeed": 0.1}, r"stall.speeed: unknown field; accepted: \['duration', 'speed'\]"),
     ],
 )
 def test_bad_stall_specs_name_the_field(stall, message):

@@ -14,7 +14,8 @@ import numpy as np
 import zarr
 
 from orncbf.costmaps import robot_cells
-from pipelines.datagen.validation import parse_spec, read_spec_file
+from pipelines.datagen.validation import parse_spec
+from schemas.base import read_spec_file
 from schemas.datagen import JobSpec
 
 REPO = Path(__file__).resolve().parents[2]

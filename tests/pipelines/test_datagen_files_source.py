@@ -9,8 +9,9 @@ import yaml
 
 from orncbf.cli.main import main
 from orncbf.costmaps import CostmapSampler
-from pipelines.datagen.validation import SpecError, load_spec
+from pipelines.datagen.validation import load_spec
 from schemas.costmaps import FilesSource
+from schemas.datagen import JobSpecError
 
 
 def write_spec(folder, costmaps: dict, name: str = "spec.yaml"):
@@ -29,7 +30,7 @@ def test_every_bad_map_file_is_reported_at_once(tmp_path):
     (tmp_path / "junk.npy").write_text("not numpy")
     np.save(tmp_path / "good.npy", np.zeros((40, 40), dtype=bool))
     spec = write_spec(tmp_path, {"count": 3, "paths": ["missing.npy", "junk.npy", "good.npy", "gone.yaml"]})
-    with pytest.raises(SpecError) as refused:
+    with pytest.raises(JobSpecError) as refused:
         load_spec(spec)
     problems = refused.value.problems
     assert len(problems) == 3

@@ -14,7 +14,8 @@ from orncbf.costmaps.scenes import SceneCropper
 from orncbf.sim import Sensor
 from orncbf.store import DatasetReader
 from pipelines.datagen.job import run_job
-from pipelines.datagen.validation import SpecError, load_spec, parse_spec
+from pipelines.datagen.validation import load_spec, parse_spec
+from schemas.datagen import JobSpecError
 from tests.pipelines.datagen_stores import spec_data
 
 SPECS = Path(__file__).resolve().parents[2] / "specs" / "evaluate"
@@ -58,18 +59,18 @@ def test_the_scenes_presets_validate_with_the_evaluation_worlds(name) -> None:
 
 def test_bad_scenes_specs_are_listed_and_check_exits_2(tmp_path, capsys) -> None:
     bad = {**SCENES, "world": {"kind": "warehouse", "lenght": 3.0}, "robot_radius": 4.9}
-    with pytest.raises(SpecError) as caught:
+    with pytest.raises(JobSpecError) as caught:
         parse_spec(spec_data("dubins_tiny", costmaps=bad))
     assert caught.value.problems == [
-        "costmaps.world.lenght: unknown field (got 3.0); accepted: ['blocking', 'box_size', 'boxes', 'clearance', "
+        "costmaps.world.lenght: unknown field; accepted: ['blocking', 'box_size', 'boxes', 'clearance', "
         "'gap', 'heading_spread_deg', 'kind', 'lateral', 'length', 'rack_depth', 'rack_length', 'racks', 'start_x', "
-        "'wall_thickness', 'width']"
+        "'wall_thickness', 'width'] (got 3.0)"
     ]
     for world, expected in [
         ({"length": 3.0}, "costmaps.world.kind: required, one of ['forest', 'warehouse']"),
         ({"kind": "moon"}, "costmaps.world.kind: got 'moon', expected one of ['forest', 'warehouse']"),
     ]:
-        with pytest.raises(SpecError) as caught:
+        with pytest.raises(JobSpecError) as caught:
             parse_spec(spec_data("dubins_tiny", costmaps={**SCENES, "world": world}))
         assert caught.value.problems == [expected]
 

@@ -10,14 +10,14 @@ from orncbf.cli.main import main
 from orncbf.solver_settings import SolverSettings
 from orncbf.store.attributes import spec_hash
 from pipelines.datagen.plan import JobPlan
-from pipelines.datagen.validation import SpecError, load_spec, parse_spec
-from schemas.datagen import UNHASHED_FIELDS, JobSpec, SolverSpec
+from pipelines.datagen.validation import load_spec, parse_spec
+from schemas.datagen import UNHASHED_FIELDS, JobSpec, JobSpecError, SolverSpec
 
 SPECS = Path(__file__).resolve().parents[2] / "specs"
 
 
 def problems_of(data: dict) -> list[str]:
-    with pytest.raises(SpecError) as caught:
+    with pytest.raises(JobSpecError) as caught:
         parse_spec(data)
     return caught.value.problems
 
@@ -146,7 +146,7 @@ def test_unreadable_files_are_spec_errors(tmp_path) -> None:
         (tmp_path / "spec.toml", "a spec is one of"),
         (tmp_path / "missing.yaml", "cannot read"),
     ):
-        with pytest.raises(SpecError, match=message):
+        with pytest.raises(JobSpecError, match=message):
             load_spec(path)
 
 

@@ -99,4 +99,5 @@ def test_serving_a_checkpoint_with_a_bad_margin_exits_2_in_one_line(tmp_path):
     done = subprocess.run(command, cwd=REPOSITORY, capture_output=True, text=True, timeout=120)
     assert done.returncode == 2
     error = done.stderr.strip()
-    assert len(error.splitlines()) == 1 and "bad margin (delta: Input should be greater than or equal to 0)" in error
+    assert len(error.splitlines()) == 1
+    assert "bad margin (delta: Input should be greater than or equal to 0 (got -0.1))" in error
