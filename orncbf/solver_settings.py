@@ -3,10 +3,24 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import Any, Literal, Protocol
 
 Accuracy = Literal["low", "medium", "high", "very_high"]
 ACCURACIES: tuple[Accuracy, ...] = ("low", "medium", "high", "very_high")
+
+
+class SolverOptions(Protocol):
+    """What a spec gives of a solve (`schemas.solver.SolverSpec`), read by attribute: the
+    library imports no schema."""
+
+    @property
+    def accuracy(self) -> Accuracy: ...
+    @property
+    def tolerance(self) -> float: ...
+    @property
+    def window(self) -> float: ...
+    @property
+    def max_time(self) -> float: ...
 
 
 @dataclass(frozen=True)
@@ -32,6 +46,17 @@ class SolverSettings:
         for name in ("tolerance", "window", "max_time", "cfl"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"solver.{name} must be > 0, got {getattr(self, name)!r}")
+
+    @classmethod
+    def from_spec(cls, options: SolverOptions, patch: tuple[int, int]) -> SolverSettings:
+        """The settings a spec's solver options give, checking convergence on `patch`."""
+        return cls(
+            accuracy=options.accuracy,
+            tolerance=options.tolerance,
+            window=options.window,
+            max_time=options.max_time,
+            patch=patch,
+        )
 
     @classmethod
     def reference(cls, **overrides: Any) -> SolverSettings:

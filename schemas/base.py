@@ -120,14 +120,18 @@ def validate_spec(
         raise error(describe_problems(problems, model), source=source) from None
 
 
-def describe_problems(error: ValidationError, model: type[BaseModel] | None = None) -> list[str]:
+def describe_problems(error: ValidationError, model: type[BaseModel] | None = None, flags: bool = False) -> list[str]:
     """Each problem of `error` on one line: 'field.path: what is wrong (got value)'.
 
     `model` (the one validated) lets an unknown field list the accepted ones and drops the
     union tags pydantic puts into a location (`costmaps.forest.count` is `costmaps.count`).
+    `flags`: the model was filled from command-line flags, so a field is named as its
+    `--flag` (`max_time` is `--max-time`).
     """
     problems = error.errors()
-    return [describe_problem(problem, model) for problem in problems if not _follows_from_others(problem, problems)]
+    return [
+        describe_problem(problem, model, flags) for problem in problems if not _follows_from_others(problem, problems)
+    ]
 
 
 def _follows_from_others(problem: Any, problems: Sequence[Any]) -> bool:
@@ -137,9 +141,11 @@ def _follows_from_others(problem: Any, problems: Sequence[Any]) -> bool:
     return problem["type"] == "too_short" and any(inside)
 
 
-def describe_problem(problem: Any, model: type[BaseModel] | None = None) -> str:
+def describe_problem(problem: Any, model: type[BaseModel] | None = None, flags: bool = False) -> str:
     """One pydantic error (an entry of `ValidationError.errors()`) as one line."""
     path, annotation = written_path(problem["loc"], model)
+    if flags and path:
+        path = ["--" + path[0].replace("_", "-"), *path[1:]]
     where = ".".join(path) or "(top level)"
     kind = problem["type"]
     if kind == "missing":

@@ -23,6 +23,7 @@ from pydantic import Field, field_validator, model_validator
 from schemas.base import SpecError, StrictModel
 from schemas.costmaps import CostmapSource, paper_forest, paper_warehouse
 from schemas.grid import PAPER_GRID_SHAPES, GridSpec
+from schemas.solver import SolverSpec
 
 BUILTIN_DYNAMICS: tuple[str, ...] = tuple(PAPER_GRID_SHAPES)
 # Fields that change no stored byte: a label, and how the work is scheduled (a shard's bytes
@@ -54,15 +55,6 @@ class DynamicsSpec(StrictModel):
         return name
 
 
-class SolverSpec(StrictModel):
-    """How each costmap is solved (the defaults equal `orncbf.solver_settings.SolverSettings`)."""
-
-    accuracy: Literal["low", "medium", "high", "very_high"] = "high"
-    tolerance: float = Field(default=1e-3, gt=0, description="max |ΔV| (m) on the patch over one window")
-    window: float = Field(default=0.5, gt=0, description="backward time (s) between convergence checks")
-    max_time: float = Field(default=20.0, gt=0, description="backward horizon (s); unconverged past it")
-
-
 class ShardSpec(StrictModel):
     size: int = Field(default=10, ge=1, description="source costmaps per shard (the unit of work and of storage)")
 
@@ -90,7 +82,7 @@ class JobSpec(StrictModel):
     augment: Literal["dihedral", "none"] = Field(
         default="dihedral", description="dihedral: each costmap under all 8 symmetries of the square; none: as drawn"
     )
-    solver: SolverSpec = Field(default_factory=SolverSpec)
+    solver: SolverSpec = Field(default_factory=SolverSpec, description="how each costmap is solved")
     shards: ShardSpec = Field(default_factory=ShardSpec)
     seed: int = Field(default=0, ge=0, description="costmap k is drawn from (seed, k) alone")
     workers: WorkerSpec = Field(default_factory=WorkerSpec)

@@ -15,6 +15,7 @@ from typing import Annotated, Any, Literal
 from pydantic import Field, field_validator, model_validator
 
 from schemas.base import SpecError, StrictModel, validate_spec
+from schemas.solver import SolverSpec
 
 FILTERS: tuple[str, ...] = (
     "orn",
@@ -169,17 +170,14 @@ class ControlSpec(StrictModel):
         return value
 
 
-class OracleSpec(StrictModel):
-    """The per-observation HJ solve. `nodes`: grid nodes of the non-positional dims
-    (None: the checkpoint's, else 18 headings or 11×11 velocities). It is slow (one HJ
-    solve per observation), so `scenarios` caps how many scenarios per set it runs."""
+class OracleSpec(SolverSpec):
+    """The per-observation HJ solve: the solver options and its grid. `nodes`: grid nodes of
+    the non-positional dims (None: the checkpoint's, else 18 headings or 11×11 velocities).
+    It is slow (one HJ solve per observation), so `scenarios` caps how many scenarios per set
+    it runs."""
 
     nodes: tuple[int, ...] | None = None
     scenarios: int | None = Field(default=None, ge=1, description="first scenarios per set for the oracle; None: all")
-    accuracy: Literal["low", "medium", "high", "very_high"] = "high"
-    tolerance: float = Field(default=1e-3, gt=0)
-    window: float = Field(default=0.5, gt=0)
-    max_time: float = Field(default=20.0, gt=0)
     patch: tuple[int, int] = Field(default=(8, 8), description="positional patch checked for convergence")
 
 

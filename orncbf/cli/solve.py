@@ -12,7 +12,7 @@ import json
 import math
 import os
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any, get_args
 
 import numpy as np
 
@@ -21,10 +21,15 @@ from orncbf.costmaps.map_world import UNKNOWN_POLICIES, MapWorld
 from orncbf.dynamics import make_dynamics
 from orncbf.grid import StateGrid
 from orncbf.sdf import signed_distance
-from orncbf.solver_settings import ACCURACIES, SolverSettings
+from orncbf.solver_settings import SolverSettings
+
+if TYPE_CHECKING:
+    from schemas.solver import SolverSpec
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from schemas.solver import Accuracy, SolverSpec  # the module itself stays importable without pydantic
+
     parser.add_argument("--dynamics", required=True, help="dubins_car, double_integrator_2d or package.module:Class")
     parser.add_argument(
         "--param", action="append", default=[], metavar="NAME=VALUE", help="a dynamics parameter, e.g. speed=0.4"
@@ -43,10 +48,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--grid", required=True, help="nodes per state dim, e.g. 100,100,30")
     parser.add_argument("--patch", default="16,16", help="central positional patch checked for convergence")
-    parser.add_argument("--accuracy", default="high", choices=ACCURACIES)
-    parser.add_argument("--tolerance", type=float, default=1e-3, help="max |ΔV| per window on the patch (m)")
-    parser.add_argument("--window", type=float, default=0.5, help="backward time between convergence checks (s)")
-    parser.add_argument("--max-time", type=float, default=20.0, help="backward horizon cap (s)")
+    for name, field in SolverSpec.model_fields.items():  # the job spec's `solver` options, as flags
+        flag, default = "--" + name.replace("_", "-"), field.default
+        options: dict[str, Any] = {"choices": get_args(Accuracy)} if name == "accuracy" else {"type": float}
+        parser.add_argument(flag, help=f"{field.description} (default {default})", **options)
     parser.add_argument("--out", required=True, type=Path, help="output .npz")
     parser.add_argument("--plot", type=Path, help="also draw value slices with the zero level to this PNG")
 
@@ -70,6 +75,20 @@ def parse_parameters(entries: list[str]) -> dict[str, Any]:
         except json.JSONDecodeError:
             parameters[name] = text
     return parameters
+
+
+def solver_options(args: argparse.Namespace) -> SolverSpec:
+    """--accuracy, --tolerance, --window and --max-time (the defaults where not given), checked."""
+    from pydantic import ValidationError
+
+    from schemas.base import describe_problems
+    from schemas.solver import SolverSpec
+
+    given = {name: getattr(args, name) for name in SolverSpec.model_fields if getattr(args, name) is not None}
+    try:
+        return SolverSpec.model_validate(given)
+    except ValidationError as error:
+        raise ValueError("; ".join(describe_problems(error, SolverSpec, flags=True))) from None
 
 
 def parse_centre(text: str | None) -> tuple[float, float]:
@@ -138,13 +157,7 @@ def run(args: argparse.Namespace) -> int:
     patch = parse_ints(args.patch, "patch")
     if len(patch) != 2:
         raise ValueError(f"--patch needs 2 integers (positional nodes), got {args.patch!r}")
-    settings = SolverSettings(
-        accuracy=args.accuracy,
-        tolerance=args.tolerance,
-        window=args.window,
-        max_time=args.max_time,
-        patch=(patch[0], patch[1]),
-    )
+    settings = SolverSettings.from_spec(solver_options(args), patch=(patch[0], patch[1]))
     from orncbf.reachability import ReachabilitySolver  # imports JAX: only once the arguments are valid
 
     solver = ReachabilitySolver(dynamics, grid, settings)

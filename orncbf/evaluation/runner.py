@@ -163,13 +163,7 @@ class Evaluation:
                 f"oracle.nodes = {nodes} must give {self.dynamics.state_dim - 2} node counts for the "
                 f"non-positional states {list(self.dynamics.state_names[2:])}"
             )
-        settings = SolverSettings(
-            accuracy=options.accuracy,
-            tolerance=options.tolerance,
-            window=options.window,
-            max_time=options.max_time,
-            patch=options.patch,
-        )
+        settings = SolverSettings.from_spec(options, patch=options.patch)
         oracle = OracleCBF(self.dynamics, sensor.cells, sensor.resolution, nodes, settings, alpha)
         return _Plugin(oracle, sensor)
 

@@ -55,13 +55,7 @@ class JobPlan:
         resolution = spec.costmaps.resolution
         cells = spec.costmaps.cells
         grid = StateGrid.for_costmap(dynamics, spec.grid.shape, resolution, costmap_shape=(cells, cells))
-        settings = SolverSettings(
-            accuracy=spec.solver.accuracy,
-            tolerance=spec.solver.tolerance,
-            window=spec.solver.window,
-            max_time=spec.solver.max_time,
-            patch=spec.grid.patch,
-        )
+        settings = SolverSettings.from_spec(spec.solver, patch=spec.grid.patch)
         # augment "dihedral": one solve per coset of the exact subgroup, the rest by exact
         # index permutation; a dynamics without symmetry roles solves all 8 costmaps.
         steps = tuple(augmentation_plan(dynamics, grid)) if spec.augment == "dihedral" else IDENTITY_ONLY

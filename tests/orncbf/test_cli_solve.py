@@ -74,6 +74,7 @@ def test_solve_reads_png_and_ros_maps(tmp_path):
         ({"--out": "v.txt"}, "--out must end in .npz"),
         ({"--patch": "5,4"}, "parity"),
         ({"--accuracy": "ultra"}, "invalid choice"),
+        ({"--tolerance": "0"}, "--tolerance: Input should be greater than 0 (got 0.0)"),
     ],
 )
 def test_bad_arguments_give_one_line_and_exit_2(costmap, tmp_path, change, message):

@@ -7,11 +7,10 @@ import pytest
 import yaml
 
 from orncbf.cli.main import main
-from orncbf.solver_settings import SolverSettings
 from orncbf.store.attributes import spec_hash
 from pipelines.datagen.plan import JobPlan
 from pipelines.datagen.validation import load_spec, parse_spec
-from schemas.datagen import UNHASHED_FIELDS, JobSpec, JobSpecError, SolverSpec
+from schemas.datagen import UNHASHED_FIELDS, JobSpec, JobSpecError
 
 SPECS = Path(__file__).resolve().parents[2] / "specs"
 
@@ -105,16 +104,6 @@ def test_defaults_are_the_paper_presets() -> None:
         assert spec.costmaps.cells == cells and spec.costmaps.resolution == resolution
         assert plan.layout.num_samples == 8 * costmaps
         assert plan.solves_per_costmap == solves
-
-
-def test_solver_defaults_match_the_library() -> None:
-    library = SolverSettings()
-    assert SolverSpec().model_dump() == {
-        "accuracy": library.accuracy,
-        "tolerance": library.tolerance,
-        "window": library.window,
-        "max_time": library.max_time,
-    }
 
 
 @pytest.mark.parametrize("name", ["dubins_tiny", "double_integrator_tiny"])
