@@ -15,44 +15,29 @@ need orncbf (the dynamics imports, the grid fits it and the costmaps) live in
 
 from __future__ import annotations
 
-import re
 from typing import Any, Literal
 
-from pydantic import Field, field_validator, model_validator
+from pydantic import Field, model_validator
 
 from schemas.base import SpecError, StrictModel
 from schemas.costmaps import CostmapSource, paper_forest, paper_warehouse
+from schemas.dynamics import BUILTIN_DYNAMICS, DynamicsSpec, with_default_robot
 from schemas.grid import PAPER_GRID_SHAPES, GridSpec
 from schemas.solver import SolverSpec
 
-BUILTIN_DYNAMICS: tuple[str, ...] = tuple(PAPER_GRID_SHAPES)
 # Fields that change no stored byte: a label, and how the work is scheduled (a shard's bytes
 # depend on the spec and its index alone). The dataset's identity leaves them out, so a
 # resume may change them. `shards` stays in (the shard size fixes the layout), and so does
 # `workers.num_gpus`: GPU numerics differ from CPU numerics.
 UNHASHED_FIELDS: tuple[str, ...] = ("name", "workers.num_cpus", "workers.jax_threads", "workers.max_retries")
 PAPER_COSTMAPS = {"dubins_car": paper_warehouse, "double_integrator_2d": paper_forest}
-IMPORT_PATH = re.compile(r"^[A-Za-z_][\w.]*:[A-Za-z_][\w.]*$")
+DEFAULT_ROBOT = "dubins_car"
 
 
 class JobSpecError(SpecError):
     """An unreadable or invalid job spec; the message lists every problem, one per line."""
 
     kind = "job spec"
-
-
-class DynamicsSpec(StrictModel):
-    name: str = Field(
-        default="dubins_car", description="dubins_car, double_integrator_2d, or a user class as 'package.module:Class'"
-    )
-    parameters: dict[str, Any] = Field(default_factory=dict, description="constructor keyword arguments")
-
-    @field_validator("name")
-    @classmethod
-    def _known_or_import_path(cls, name: str) -> str:
-        if name not in BUILTIN_DYNAMICS and not IMPORT_PATH.match(name):
-            raise ValueError(f"must be one of {list(BUILTIN_DYNAMICS)} or an import path 'package.module:Class'")
-        return name
 
 
 class ShardSpec(StrictModel):
@@ -76,7 +61,7 @@ class WorkerSpec(StrictModel):
 
 class JobSpec(StrictModel):
     name: str = Field(min_length=1, description="a label for the dataset")
-    dynamics: DynamicsSpec = Field(default_factory=DynamicsSpec)
+    dynamics: DynamicsSpec = Field(default_factory=lambda: DynamicsSpec(name=DEFAULT_ROBOT))
     grid: GridSpec = Field(description="state grid; default: the robot's paper grid")
     costmaps: CostmapSource = Field(description="costmap source; default: the robot's paper costmaps")
     augment: Literal["dihedral", "none"] = Field(
@@ -98,18 +83,18 @@ class JobSpec(StrictModel):
 
 
 def with_paper_defaults(data: Any) -> Any:
-    """`data` with the robot's paper grid shape and costmaps filled in where absent.
+    """`data` with the default robot, and the robot's paper grid shape and costmaps, filled in
+    where absent.
 
-    Only for a built-in robot; a user class must give both. A `grid` without `shape`
-    takes the paper shape; `costmaps` is filled only when absent as a whole.
+    Paper defaults only for a built-in robot; a user class must give both. A `grid` without
+    `shape` takes the paper shape; `costmaps` is filled only when absent as a whole.
     """
     if not isinstance(data, dict):
         return data
-    dynamics = data.get("dynamics", {})
-    name = dynamics.get("name", "dubins_car") if isinstance(dynamics, dict) else None
+    data = {**data, "dynamics": with_default_robot(data.get("dynamics", {}), DEFAULT_ROBOT)}
+    name = data["dynamics"].get("name") if isinstance(data["dynamics"], dict) else None
     if name not in BUILTIN_DYNAMICS:
         return data
-    data = dict(data)
     grid = data.get("grid", {})
     if isinstance(grid, dict) and "shape" not in grid:
         data["grid"] = {"shape": PAPER_GRID_SHAPES[name], **grid}

@@ -15,8 +15,10 @@ from typing import Annotated, Any, Literal
 from pydantic import Field, field_validator, model_validator
 
 from schemas.base import SpecError, StrictModel, validate_spec
+from schemas.dynamics import DynamicsSpec, with_default_robot
 from schemas.solver import SolverSpec
 
+DEFAULT_ROBOT = "double_integrator_2d"  # the paper's quadcopter experiment
 FILTERS: tuple[str, ...] = (
     "orn",
     "on",
@@ -218,14 +220,9 @@ class MPCSpec(StrictModel):
         return horizons
 
 
-class DynamicsSpec(StrictModel):
-    name: str = "double_integrator_2d"
-    parameters: dict[str, float] = Field(default_factory=dict)
-
-
 class EvaluationSpec(StrictModel):
     name: str = Field(default="evaluation", min_length=1)
-    dynamics: DynamicsSpec = DynamicsSpec()
+    dynamics: DynamicsSpec = DynamicsSpec(name=DEFAULT_ROBOT)
     robot_radius: float = Field(default=0.0, ge=0, description="collision radius of the robot (m)")
     goal_tolerance: float = Field(default=0.3, gt=0, description="reached within this distance of the goal (m)")
     time_limit: float = Field(default=40.0, gt=0, description="s per scenario")
@@ -244,6 +241,11 @@ class EvaluationSpec(StrictModel):
     )
     trajectory_plots: int = Field(default=3, ge=0, description="scenarios per set drawn with their observations")
     series_rate_hz: float = Field(default=20.0, gt=0, description="h and state kept at this rate in results.json")
+
+    @field_validator("dynamics", mode="before")
+    @classmethod
+    def _default_robot(cls, dynamics: Any) -> Any:
+        return with_default_robot(dynamics, DEFAULT_ROBOT)
 
     @field_validator("filters")
     @classmethod

@@ -22,7 +22,8 @@ from orncbf.grid import GridError, StateGrid, central_patch_slices
 from orncbf.store import DatasetLayout, StoreError
 from schemas.base import describe_problems, read_spec_file
 from schemas.costmaps import COSTMAP_SOURCE, FilesSource, ScenesSource
-from schemas.datagen import DynamicsSpec, JobSpec, JobSpecError, with_paper_defaults
+from schemas.datagen import JobSpec, JobSpecError, with_paper_defaults
+from schemas.dynamics import DynamicsSpec
 from schemas.grid import GridSpec
 
 
@@ -69,7 +70,7 @@ def resolved(spec: JobSpec) -> JobSpec:
 def cross_check(data: dict[str, Any]) -> list[str]:
     """The checks that need orncbf, on each section of `data` that parses on its own."""
     data = with_paper_defaults(data)
-    dynamics_spec = _section(DynamicsSpec, data.get("dynamics", {}))
+    dynamics_spec = _section(DynamicsSpec, data["dynamics"])
     grid = _section(GridSpec, data.get("grid"))
     costmaps = _section(COSTMAP_SOURCE, data.get("costmaps"))
     problems = []
