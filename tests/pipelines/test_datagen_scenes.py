@@ -48,7 +48,9 @@ def test_a_scenes_job_stores_what_the_sensor_sees_at_each_pose(cluster, tmp_path
     assert stored.any() and not stored.all()
 
 
-@pytest.mark.parametrize("name", ["datagen_ground_robot_scenes_1000", "datagen_quadcopter_scenes_small", "datagen_quadcopter_scenes_640"])
+@pytest.mark.parametrize(
+    "name", ["datagen_ground_robot_scenes_1000", "datagen_quadcopter_scenes_small", "datagen_quadcopter_scenes_640"]
+)
 def test_the_scenes_presets_validate_with_the_evaluation_worlds(name) -> None:
     spec = load_spec(SPECS / f"{name}.yaml")
     evaluation = yaml.safe_load((SPECS / ("ground_robot.yaml" if "ground" in name else "quadcopter.yaml")).read_text())
