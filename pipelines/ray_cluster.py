@@ -17,19 +17,22 @@ def available_cpus() -> int:
     return os.cpu_count() or 1
 
 
-def join_or_start(address: str | None, num_cpus: int) -> bool:
+def join_or_start(address: str | None, num_cpus: int, *, worker_logs: bool = False) -> bool:
     """Join `address`, or start an embedded local cluster of `num_cpus` CPUs.
 
     Returns whether this call connected (and so should disconnect): an already connected
     driver (e.g. a test's cluster) is used as is. "local" forces a new embedded cluster even
-    where `ray start` left one that a bare `ray.init()` would join.
+    where `ray start` left one (or `RAY_ADDRESS` names one) that a bare `ray.init()` would
+    join. `worker_logs` forwards the workers' stdout/stderr to this driver, for programs
+    whose progress lines are printed by a worker (Ray Train's rank 0); the others print
+    their own and keep the workers' quiet.
     """
     import ray  # here, so that `available_cpus` is importable where Ray is not installed
 
     if ray.is_initialized():
         return False
     if address is not None:
-        ray.init(address=address, logging_level=logging.WARNING, log_to_driver=False)
+        ray.init(address=address, logging_level=logging.WARNING, log_to_driver=worker_logs)
         return True
     ray.init(
         address="local",
@@ -37,6 +40,6 @@ def join_or_start(address: str | None, num_cpus: int) -> bool:
         include_dashboard=False,
         object_store_memory=EMBEDDED_OBJECT_STORE_BYTES,
         logging_level=logging.WARNING,
-        log_to_driver=False,
+        log_to_driver=worker_logs,
     )
     return True

@@ -10,6 +10,7 @@ is written by whichever node holds rank 0). Ray's own run state goes to `out/ray
 
 from __future__ import annotations
 
+import math
 import sys
 from pathlib import Path
 from typing import Any
@@ -19,6 +20,7 @@ from orncbf.training import fit
 from orncbf.training.log import LOG_NAME, read_log
 from orncbf.training.loop import summary_line
 from orncbf.training.run import check_run
+from pipelines.ray_cluster import available_cpus, join_or_start
 from schemas.train import TrainSpec
 
 
@@ -40,9 +42,7 @@ def fit_on_ray(
 
     out = out.resolve()
     check_run(spec, DatasetReader(store_uri), out, resume, allow_dynamics_import)  # refuse before any worker starts
-    started_here = not ray.is_initialized()
-    if started_here:
-        ray.init(address=address)
+    connected = connect(address, workers, cpus_per_worker)
     try:
         use_gpu = _use_gpu(spec.device, workers, ray.cluster_resources())
         trainer = TorchTrainer(
@@ -65,9 +65,17 @@ def fit_on_ray(
         )
         trainer.fit()
     finally:
-        if started_here:
+        if connected:
             ray.shutdown()
     return read_log(out / LOG_NAME)
+
+
+def connect(address: str | None, workers: int, cpus_per_worker: float) -> bool:
+    """`join_or_start`, as datagen and evaluation join: `address`, or an embedded cluster that
+    holds the `workers` asked for (this machine's CPUs, or more, oversubscribed, where the
+    user asked for more). Rank 0 prints the epoch lines, so the workers' output is forwarded."""
+    cpus = max(available_cpus(), math.ceil(workers * cpus_per_worker))
+    return join_or_start(address, cpus, worker_logs=True)
 
 
 def _use_gpu(device: str, workers: int, resources: dict[str, float]) -> bool:

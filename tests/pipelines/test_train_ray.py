@@ -12,6 +12,7 @@ within rounding of 0 may flip; measured: none did).
 
 import json
 import os
+import socket
 import subprocess
 import sys
 from pathlib import Path
@@ -46,6 +47,7 @@ def test_two_ray_workers_match_one_process(tmp_path):
     environment = {**os.environ, "OMP_NUM_THREADS": "1"}
     finished = subprocess.run(command, cwd=REPO, env=environment, capture_output=True, text=True, timeout=400)
     assert finished.returncode == 0, finished.stderr[-3000:]
+    assert "epoch 2/2" in finished.stderr  # rank 0 prints the epoch lines: the workers' output is forwarded
     two = read_log(tmp_path / "two" / LOG_NAME)
     assert [r["epoch"] for r in two] == [0, 1]
     for a, b in zip(one, two, strict=True):
@@ -55,3 +57,40 @@ def test_two_ray_workers_match_one_process(tmp_path):
         for name in COUNTS:
             assert abs(b[name] - a[name]) <= COUNT_FRACTION * a["val_points"], name
         assert b["val_occupied_nonnegative"] == 0
+
+
+# The trainer's connection (pipelines/training/ray_train.py), in a fresh interpreter.
+CONNECT = """
+import sys
+
+import ray
+
+from pipelines.training.ray_train import connect
+
+assert connect(None, workers=3, cpus_per_worker=1.0)  # started here, so this process disconnects
+try:
+    assert ray.get_runtime_context().gcs_address != sys.argv[1]  # its own cluster
+    assert ray.cluster_resources()["CPU"] >= 3  # sized for the workers asked for
+    assert not connect(None, workers=3, cpus_per_worker=1.0)  # a connected driver: used as is
+finally:
+    ray.shutdown()
+print("own cluster")
+"""
+
+
+def test_without_an_address_training_starts_its_own_cluster_and_never_joins_a_stray_one():
+    # RAY_ADDRESS names a cluster nobody runs, as a stray `ray start` is found: the trainer
+    # starts the embedded cluster through pipelines/ray_cluster.py, as datagen and evaluation
+    # do, where a bare `ray.init()` tries to join the stray one (and hangs for minutes).
+    stray = f"127.0.0.1:{unused_port()}"
+    environment = {**os.environ, "RAY_ADDRESS": stray, "PYTHONPATH": str(REPO)}
+    command = [sys.executable, "-c", CONNECT, stray]
+    done = subprocess.run(command, cwd=REPO, env=environment, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert done.stdout.strip() == "own cluster"
+
+
+def unused_port() -> int:
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        return int(probe.getsockname()[1])
