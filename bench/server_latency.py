@@ -179,7 +179,7 @@ def main() -> None:
             "ORNCBF_INFERENCE_THREADS": str(args.inference_threads),
         }
         server = subprocess.Popen(
-            [sys.executable, "-m", "orncbf.cli.main", "serve", "--checkpoint", str(checkpoint), "--port", str(port),
+            [sys.executable, "-m", "orncbf_cli", "serve", "--checkpoint", str(checkpoint), "--port", str(port),
              "--log-level", "warning"],
             cwd=REPOSITORY, env=env, stderr=subprocess.PIPE, text=True,
         )  # fmt: skip

@@ -76,7 +76,7 @@ def main() -> None:
         checkpoint = write_untrained_checkpoint(Path(scratch) / "dubins-100")
         port = 18000 + os.getpid() % 1000
         env = {**os.environ, "ORNCBF_TORCH_THREADS": "1", "ORNCBF_INFERENCE_THREADS": "2"}
-        command = [sys.executable, "-m", "orncbf.cli.main", "serve", "--checkpoint", str(checkpoint)]
+        command = [sys.executable, "-m", "orncbf_cli", "serve", "--checkpoint", str(checkpoint)]
         server = subprocess.Popen(
             [*command, "--host", "127.0.0.1", "--port", str(port), "--log-level", "warning"], cwd=REPOSITORY, env=env
         )

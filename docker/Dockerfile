@@ -46,6 +46,7 @@ RUN --mount=type=bind,from=torch-wheels,target=/tmp/torch-wheels \
     pip install --index-url "${TORCH_INDEX_URL}" --find-links /tmp/torch-wheels -c constraints.txt torch
 COPY pyproject.toml README.md ./
 COPY orncbf ./orncbf
+COPY orncbf_cli ./orncbf_cli
 COPY schemas ./schemas
 COPY pipelines ./pipelines
 COPY services ./services

@@ -2,7 +2,7 @@
 # Runs the lint, type checks and the default test suite in its own environment.
 set -euo pipefail
 . "$(dirname "$0")/env.sh" "$(cd "$(dirname "$0")/.." && pwd)/.venv-test" dev
-ruff check orncbf schemas pipelines services tests bench
+ruff check orncbf orncbf_cli schemas pipelines services tests bench
 mypy
 set +e
 python -m pytest "$@"

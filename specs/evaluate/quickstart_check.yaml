@@ -1,5 +1,5 @@
 # A check of the quickstart's model on halls nobody looked at: the world of
-# specs/quickstart/evaluate.yaml, seed 2000 (never swept on), 40 scenarios (five quickstart runs'
+# orncbf_cli/quickstart_specs/evaluate.yaml, seed 2000 (never swept on), 40 scenarios (five quickstart runs'
 # worth), with the margin chosen on specs/evaluate/quickstart_dev.yaml.
 name: quickstart_check
 dynamics:

@@ -1,5 +1,5 @@
 # Development scenarios for the quickstart's closed-loop margin: the halls of
-# specs/quickstart/evaluate.yaml drawn from another seed (1000, never reported), 40 of them, on
+# orncbf_cli/quickstart_specs/evaluate.yaml drawn from another seed (1000, never reported), 40 of them, on
 # which `orncbf margin-sweep` chooses the δ the quickstart drives with (its `margin`). The
 # quickstart's own scenarios (seed 0) and the checks on seeds 1-5 are never swept on.
 name: quickstart_dev

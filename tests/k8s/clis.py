@@ -1,6 +1,6 @@
 """Command lines from manifests, the Dockerfile and the docs, parsed by the real `orncbf` parsers.
 
-The parser is assembled as `orncbf.cli.main.main` assembles it: the top-level parser, one
+The parser is assembled as `orncbf_cli.main.main` assembles it: the top-level parser, one
 subparser per entry of `SUBCOMMANDS`, and the chosen subcommand's own `add_arguments`.
 Nothing is run.
 """
@@ -12,7 +12,7 @@ import contextlib
 import importlib
 import io
 
-from orncbf.cli.main import SUBCOMMANDS
+from orncbf_cli.main import SUBCOMMANDS
 
 
 def parse_cli(argv: list[str]) -> argparse.Namespace:

@@ -15,9 +15,9 @@ import torch
 
 from orncbf.checkpoint import CheckpointError, load_checkpoint, read_manifest, write_checkpoint
 from orncbf.checkpoint_fetch import fetch_checkpoint, pull_checkpoint, verify_local
-from orncbf.cli.main import main
 from orncbf.registry import RegistryError, publish, resolve_checkpoint_uri
 from orncbf.untrained import write_untrained_checkpoint
+from orncbf_cli.main import main
 
 
 def checkpoint_id(directory):

@@ -10,7 +10,7 @@ from PIL import Image
 
 def orncbf(*args, cwd=None):
     return subprocess.run(
-        [sys.executable, "-m", "orncbf.cli.main", *map(str, args)], capture_output=True, text=True, cwd=cwd, timeout=300
+        [sys.executable, "-m", "orncbf_cli", *map(str, args)], capture_output=True, text=True, cwd=cwd, timeout=300
     )
 
 

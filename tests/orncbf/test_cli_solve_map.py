@@ -7,7 +7,7 @@ import pytest
 import yaml
 from PIL import Image
 
-from orncbf.cli.main import main
+from orncbf_cli.main import main
 
 
 @pytest.fixture

@@ -136,7 +136,7 @@ def test_the_obstacle_hit_and_its_cells():
 def test_the_command_reads_the_collisions_of_an_evaluation(tmp_path, capsys):
     import json
 
-    from orncbf.cli.main import main
+    from orncbf_cli.main import main
     from tests.orncbf.evaluation_checkpoints import small_checkpoint
 
     checkpoint = small_checkpoint(tmp_path / "orn", "dubins_car", "orn", cells=24, resolution=0.25)

@@ -14,10 +14,10 @@ from safetensors.torch import load as load_safetensors
 from safetensors.torch import save as save_safetensors
 
 from orncbf.checkpoint import CheckpointError, load_checkpoint, write_checkpoint
-from orncbf.cli.main import main
 from orncbf.store import DatasetReader, StoreError
 from orncbf.training import DatasetGeometry, TrainingError, fit
 from orncbf.training.batches import BatchSource
+from orncbf_cli.main import main
 from schemas.train import parse_train_spec
 from tests.orncbf.training_stores import cached_training_store, tiny_spec
 from tests.services.servers import small_checkpoint

@@ -93,7 +93,7 @@ def assert_done_shards_are_complete(store: Path, reference: Path) -> list[int]:
 
 def start_driver(spec: Path, store: Path, *arguments: str) -> subprocess.Popen:
     """`orncbf datagen run` in a child process, its stderr in `<store>.log`."""
-    command = [sys.executable, "-m", "orncbf.cli.main", "datagen", "run", str(spec), "--store", str(store)]
+    command = [sys.executable, "-m", "orncbf_cli", "datagen", "run", str(spec), "--store", str(store)]
     env = {**os.environ, "PYTHONPATH": str(REPO)}
     with open(f"{store}.log", "wb") as log:
         return subprocess.Popen([*command, *arguments, "--no-progress"], env=env, cwd=REPO, stderr=log)

@@ -10,10 +10,10 @@ import pytest
 import torch
 
 from orncbf.checkpoint import WEIGHTS, load_checkpoint, read_manifest, write_checkpoint
-from orncbf.cli.main import main
 from orncbf.store import DatasetReader
 from orncbf.training.calibration import calibrate, unsafe_node_values
 from orncbf.training.geometry import DatasetGeometry
+from orncbf_cli.main import main
 from schemas.margin import SafetyMargin, margin_delta
 from tests.orncbf.training_stores import cached_training_store, tiny_spec
 

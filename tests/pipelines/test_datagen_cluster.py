@@ -20,7 +20,7 @@ from pathlib import Path
 import psutil
 import pytest
 
-from orncbf.cli.main import main
+from orncbf_cli.main import main
 from pipelines.datagen.job import run_job
 from tests.pipelines.datagen_stores import (
     REPO,

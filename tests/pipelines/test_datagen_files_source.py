@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 import yaml
 
-from orncbf.cli.main import main
 from orncbf.costmaps import CostmapSampler
+from orncbf_cli.main import main
 from pipelines.datagen.validation import SpecError, load_spec
 from schemas.costmaps import FilesSource
 

@@ -13,12 +13,12 @@ import pytest
 import ray
 import zarr
 
-from orncbf.cli.main import main
 from orncbf.costmaps import sample_costmap
 from orncbf.grid import central_patch
 from orncbf.reachability import solver_for
 from orncbf.sdf import signed_distance
 from orncbf.store import DatasetReader
+from orncbf_cli.main import main
 from pipelines.datagen.job import run_job
 from pipelines.datagen.plan import JobPlan
 from tests.pipelines.datagen_stores import (

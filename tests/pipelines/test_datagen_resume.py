@@ -6,9 +6,9 @@ import pytest
 import yaml
 import zarr
 
-from orncbf.cli.main import main
 from orncbf.store import DatasetReader, StoreError, create_store
 from orncbf.store.attributes import package_versions
+from orncbf_cli.main import main
 from pipelines.datagen.job import open_job_store
 from pipelines.datagen.plan import JobPlan
 from pipelines.datagen.validation import load_spec, parse_spec

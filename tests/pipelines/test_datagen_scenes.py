@@ -9,10 +9,10 @@ import ray
 import yaml
 import zarr
 
-from orncbf.cli.main import main
 from orncbf.costmaps.scenes import SceneCropper
 from orncbf.sim import Sensor
 from orncbf.store import DatasetReader
+from orncbf_cli.main import main
 from pipelines.datagen.job import run_job
 from pipelines.datagen.validation import SpecError, load_spec, parse_spec
 from tests.pipelines.datagen_stores import spec_data

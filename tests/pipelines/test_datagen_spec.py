@@ -6,9 +6,9 @@ from pathlib import Path
 import pytest
 import yaml
 
-from orncbf.cli.main import main
 from orncbf.solver_settings import SolverSettings
 from orncbf.store.attributes import spec_hash
+from orncbf_cli.main import main
 from pipelines.datagen.plan import JobPlan
 from pipelines.datagen.validation import SpecError, load_spec, parse_spec
 from schemas.datagen import UNHASHED_FIELDS, JobSpec, SolverSpec

@@ -8,9 +8,9 @@ import pytest
 import yaml
 import zarr
 
-from orncbf.cli.main import main
 from orncbf.store import DatasetReader, StoreError, create_store
 from orncbf.store.owner_lock import LOCK_NAME, OwnerLock
+from orncbf_cli.main import main
 from tests.orncbf.test_store import SPEC, random_shard, tiny_layout
 from tests.pipelines.test_datagen_spec import SPECS
 

@@ -8,12 +8,12 @@ import pytest
 from PIL import Image
 
 from orncbf.checkpoint import load_checkpoint
-from orncbf.cli.main import main
 from orncbf.dynamics import DubinsCar
 from orncbf.evaluation import Evaluation, LearnedSource, build_scenario
 from orncbf.evaluation.learned import LearnedCBF, ModelPayloads
 from orncbf.evaluation.remote import ServerPayloads
 from orncbf.sim import Sensor, nominal_controller, simulate
+from orncbf_cli.main import main
 from schemas.evaluation import parse_evaluation_spec
 from tests.orncbf.evaluation_checkpoints import small_checkpoint
 

@@ -7,7 +7,7 @@ import pytest
 import ray
 
 from orncbf.checkpoint import update_manifest
-from orncbf.cli.main import main
+from orncbf_cli.main import main
 from schemas.margin import MarginSamples, SafetyMargin
 from tests.orncbf.evaluation_checkpoints import small_checkpoint
 

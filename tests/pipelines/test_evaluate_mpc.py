@@ -8,7 +8,7 @@ from PIL import Image
 
 pytest.importorskip("casadi")
 
-from orncbf.cli.main import main
+from orncbf_cli.main import main
 from tests.orncbf.evaluation_checkpoints import small_checkpoint
 
 SPEC = {

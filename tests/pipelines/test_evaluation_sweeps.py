@@ -6,9 +6,9 @@ import json
 import pytest
 from PIL import Image
 
-from orncbf.cli.main import main
 from orncbf.evaluation import Evaluation
 from orncbf.evaluation.tuning import rank_gains, with_ecbf_gains
+from orncbf_cli.main import main
 from schemas.evaluation import parse_evaluation_spec
 
 SPEC = {

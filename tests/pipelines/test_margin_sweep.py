@@ -5,7 +5,7 @@ import json
 
 import pytest
 
-from orncbf.cli.main import main
+from orncbf_cli.main import main
 from tests.orncbf.evaluation_checkpoints import small_checkpoint
 
 SPEC = {

@@ -14,11 +14,11 @@ import torch
 from PIL import Image
 
 from orncbf.checkpoint import load_checkpoint
-from orncbf.cli.main import main
 from orncbf.store import DatasetReader
 from orncbf.training import fit
 from orncbf.training.log import LOG_NAME, read_log
 from orncbf.training.schedule import learning_rate
+from orncbf_cli.main import main
 from schemas.train import parse_train_spec
 from tests.orncbf.training_stores import cached_training_store, tiny_spec
 
@@ -81,7 +81,7 @@ def test_a_sigkilled_run_resumes_at_the_right_epoch_and_learning_rate(tmp_path, 
     spec_path = write_spec(tmp_path / "spec.json", **overrides)
     out = tmp_path / "run"
     environment = {**os.environ, "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
-    command = [sys.executable, "-m", "orncbf.cli.main", "train", str(spec_path), "--store", store, "--out", str(out)]
+    command = [sys.executable, "-m", "orncbf_cli", "train", str(spec_path), "--store", store, "--out", str(out)]
     with open(tmp_path / "stderr.txt", "w") as stderr:
         process = subprocess.Popen(command, cwd=REPO, env=environment, stdout=subprocess.DEVNULL, stderr=stderr)
         deadline = time.monotonic() + 300

@@ -7,8 +7,8 @@ import textwrap
 import pytest
 import zarr
 
-from orncbf.cli.main import main
 from orncbf.training.geometry import DatasetGeometryError, store_dynamics
+from orncbf_cli.main import main
 from tests.orncbf.training_stores import cached_training_store, tiny_spec
 
 PLANTED = textwrap.dedent(

@@ -42,7 +42,7 @@ def test_two_ray_workers_match_one_process(tmp_path):
 
     # In a subprocess, as a user runs it: Ray then shares no process with this session's JAX
     # (Ray's preexec_fn forks would trip JAX's fork warning) and leaves nothing running here.
-    command = [sys.executable, "-m", "orncbf.cli.main", "train", str(spec_path), "--store", store]
+    command = [sys.executable, "-m", "orncbf_cli", "train", str(spec_path), "--store", store]
     command += ["--out", str(tmp_path / "two"), "--workers", "2"]
     environment = {**os.environ, "OMP_NUM_THREADS": "1"}
     finished = subprocess.run(command, cwd=REPO, env=environment, capture_output=True, text=True, timeout=400)

@@ -34,7 +34,7 @@ def free_port() -> int:
 
 
 def orncbf_command(*args: object) -> list[str]:
-    return [sys.executable, "-m", "orncbf.cli.main", *map(str, args)]
+    return [sys.executable, "-m", "orncbf_cli", *map(str, args)]
 
 
 class ServerProcess:

@@ -14,7 +14,7 @@ import pytest
 
 from orncbf.checkpoint import CheckpointError, load_checkpoint
 from orncbf.checkpoint_fetch import pull_checkpoint, verify_local
-from orncbf.cli.main import main
+from orncbf_cli.main import main
 from tests.services.servers import REPOSITORY, ServerProcess, orncbf_command
 
 BUCKET = "checkpoints"

@@ -11,46 +11,73 @@ Every step is one of the `orncbf` commands a user would run, started as a subpro
 this module imports neither Ray nor FastAPI. Re-running reuses what is done: the store
 resumes (complete shards are skipped), training resumes from `last/` or is skipped when
 finished, evaluation is skipped when its results exist.
+
+The default specs ship inside this package (`orncbf_cli/quickstart_specs/`, found with
+importlib.resources), so an installed orncbf runs the quickstart outside a checkout.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import socket
 import subprocess
 import sys
 import time
+from collections.abc import Iterator
+from importlib import resources
 from pathlib import Path
 
 import numpy as np
 
-SPECS = Path(__file__).resolve().parents[2] / "specs" / "quickstart"
+PACKAGED_SPECS = resources.files("orncbf_cli") / "quickstart_specs"
+SPEC_FILES = ("datagen.yaml", "train.yaml", "evaluate.yaml")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", type=Path, default=Path("runs/quickstart"), help="where everything is written")
-    parser.add_argument("--specs", type=Path, default=SPECS, help="folder with datagen.yaml, train.yaml, evaluate.yaml")
+    parser.add_argument(
+        "--specs",
+        type=Path,
+        help="folder with datagen.yaml, train.yaml, evaluate.yaml (default: the packaged orncbf_cli/quickstart_specs)",
+    )
     parser.add_argument("--workers", type=int, default=2, help="local Ray workers for datagen and evaluation")
 
 
+@contextlib.contextmanager
+def specs_folder(chosen: Path | None) -> Iterator[Path]:
+    """`chosen`, or the packaged specs as a folder on disk for as long as the quickstart runs
+    (the steps are subprocesses that take file paths)."""
+    if chosen is not None:
+        yield chosen
+        return
+    with resources.as_file(PACKAGED_SPECS) as folder:
+        yield folder
+
+
 def run(args: argparse.Namespace) -> int:
+    with specs_folder(args.specs) as specs:
+        return run_from(specs, args)
+
+
+def run_from(specs: Path, args: argparse.Namespace) -> int:
     out: Path = args.out
     out.mkdir(parents=True, exist_ok=True)
-    for name in ("datagen.yaml", "train.yaml", "evaluate.yaml"):
-        if not (args.specs / name).is_file():
-            raise ValueError(f"--specs {args.specs} has no {name}")
+    for name in SPEC_FILES:
+        if not (specs / name).is_file():
+            raise ValueError(f"--specs {specs} has no {name}")
     store, train_dir, plots, evaluation = out / "store", out / "train", out / "plots", out / "evaluation"
     started = time.perf_counter()
 
     step(1, "datagen: sampling warehouse costmaps and solving HJ reachability on a local Ray cluster")
-    orncbf("datagen", "run", args.specs / "datagen.yaml", "--store", store, "--workers", args.workers, out=out)
+    orncbf("datagen", "run", specs / "datagen.yaml", "--store", store, "--workers", args.workers, out=out)
 
     step(2, "train: a small ORN-CBF hypernetwork on the store")
-    if training_finished(train_dir, args.specs / "train.yaml"):
+    if training_finished(train_dir, specs / "train.yaml"):
         print(f"      reusing the finished run in {train_dir}", flush=True)
     else:
         resume = ["--resume"] if (train_dir / "last").is_dir() else []
-        orncbf("train", args.specs / "train.yaml", "--store", store, "--out", train_dir, *resume, out=out)
+        orncbf("train", specs / "train.yaml", "--store", store, "--out", train_dir, *resume, out=out)
     checkpoint = train_dir / "best"
 
     step(3, "plot: learned h against the HJ target")
@@ -65,7 +92,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"      reusing {evaluation / 'results.json'}", flush=True)
     else:
         orncbf(
-            "evaluate", args.specs / "evaluate.yaml", "--checkpoint", checkpoint, "--out", evaluation,
+            "evaluate", specs / "evaluate.yaml", "--checkpoint", checkpoint, "--out", evaluation,
             "--workers", args.workers,
         )  # fmt: skip
 
@@ -85,7 +112,7 @@ def step(number: int, text: str) -> None:
 
 def orncbf(*arguments: object, out: Path | None = None) -> None:
     """Run one `orncbf` command with its own progress output; stop the quickstart if it fails."""
-    command = [sys.executable, "-m", "orncbf.cli.main", *map(str, arguments)]
+    command = [sys.executable, "-m", "orncbf_cli", *map(str, arguments)]
     done = subprocess.run(command, check=False)
     if done.returncode != 0:
         # The usual cause of a failure on a rerun: `out` was written from other specs (an
@@ -134,7 +161,7 @@ def serve_and_query(checkpoint: Path, store: Path) -> str:
     occupancy = np.asarray(reader.read([0], ["occupancy"])["occupancy"][0], dtype=bool)
     port = free_port()
     server = subprocess.Popen(
-        [sys.executable, "-m", "orncbf.cli.main", "serve", "--checkpoint", str(checkpoint), "--port", str(port)],
+        [sys.executable, "-m", "orncbf_cli", "serve", "--checkpoint", str(checkpoint), "--port", str(port)],
     )
     url = f"http://127.0.0.1:{port}"
     try:

@@ -1,12 +1,13 @@
-"""`orncbf quickstart` end to end on tiny specs (the README's first command runs it on
-specs/quickstart/): every step's output exists, and a second run reuses what the first did."""
+"""`orncbf quickstart` end to end on tiny specs (the README's first command runs it on the
+packaged orncbf_cli/quickstart_specs/): every step's output exists, and a second run reuses
+what the first did."""
 
 import json
 
 import pytest
 import yaml
 
-from orncbf.cli.main import main
+from orncbf_cli.main import main
 
 DYNAMICS = {"name": "dubins_car", "parameters": {"speed": 0.4, "max_turn_rate": 0.5}}
 

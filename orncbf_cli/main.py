@@ -1,5 +1,10 @@
-"""`orncbf` entry point: subcommands are imported only when used, so `orncbf solve`
-never imports Ray or FastAPI (they live in `pipelines/` and `services/`)."""
+"""`orncbf` entry point (the console script): one parser over the commands of every layer.
+
+Each command is a module with `add_arguments(parser)` and `run(args) -> int`: the library's
+in `orncbf.cli`, the pipelines' and the model server's beside their code, the quickstart
+here. A module is imported only when its command is chosen, so `orncbf solve` never
+imports Ray or FastAPI and `orncbf serve` never imports JAX.
+"""
 
 from __future__ import annotations
 
@@ -12,7 +17,7 @@ from orncbf.redaction import redact
 # subcommand -> (module with `add_arguments(parser)` and `run(args) -> int`, help)
 SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "solve": ("orncbf.cli.solve", "solve HJ reachability for one occupancy grid"),
-    "quickstart": ("orncbf.cli.quickstart", "run the main job end to end on the embedded default"),
+    "quickstart": ("orncbf_cli.quickstart", "run the main job end to end on the embedded default"),
     "datagen": ("pipelines.datagen.cli", "generate a dataset on Ray: run, status, submit, check"),
     "train": ("pipelines.training.cli", "train an ORN-CBF/ON-CBF model from a dataset store"),
     "calibrate": ("orncbf.cli.calibrate", "choose a checkpoint's safety margin δ with a false-safe certificate"),
@@ -52,7 +57,3 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"orncbf {args.command}: interrupted", file=sys.stderr)
         return 130
-
-
-if __name__ == "__main__":
-    sys.exit(main())
