@@ -45,19 +45,22 @@ ARG TORCH_INDEX_URL=https://download.pytorch.org/whl/cpu
 RUN --mount=type=bind,from=torch-wheels,target=/tmp/torch-wheels \
     pip install --index-url "${TORCH_INDEX_URL}" --find-links /tmp/torch-wheels -c constraints.txt torch
 COPY pyproject.toml README.md ./
+COPY orncbf-stack/pyproject.toml ./orncbf-stack/
 COPY orncbf ./orncbf
 COPY orncbf_cli ./orncbf_cli
 COPY schemas ./schemas
 COPY pipelines ./pipelines
 COPY services ./services
 
+# orncbf's extras need orncbf-stack (schemas, pipelines, services, the `orncbf` command),
+# the second distribution of this repository: it is installed from its folder beside them.
 FROM builder AS server-build
 # s3fs (which brings aiohttp) lets ORNCBF_CHECKPOINT be an s3:// or http(s):// URI: fsspec
 # needs them for those schemes and the serve extra does not list them.
-RUN pip install -c constraints.txt ".[serve]" "s3fs>=2024.6"
+RUN pip install -c constraints.txt ".[serve]" ./orncbf-stack "s3fs>=2024.6"
 
 FROM builder AS worker-build
-RUN pip install -c constraints.txt ".[pipeline]"
+RUN pip install -c constraints.txt ".[pipeline]" ./orncbf-stack
 
 FROM base AS server
 COPY --from=server-build /opt/venv /opt/venv

@@ -29,6 +29,7 @@ jobs:
           cache: pip
           cache-dependency-path: |
             pyproject.toml
+            orncbf-stack/pyproject.toml
             constraints.txt
       - name: .ci/run
         run: bash .ci/run

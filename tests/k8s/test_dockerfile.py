@@ -200,8 +200,22 @@ def test_dockerignore_keeps_local_state_out() -> None:
 
 
 def test_the_package_needs_only_what_is_copied(stages: dict[str, Stage]) -> None:
-    # setuptools builds orncbf from these: the packages pyproject includes, and its readme.
+    # setuptools builds orncbf and orncbf-stack from these: the packages each pyproject
+    # includes (their top-level folders), both pyprojects, and orncbf's readme.
     project = tomllib.loads((ROOT / "pyproject.toml").read_text())
-    packages = {p.rstrip("*") for p in project["tool"]["setuptools"]["packages"]["find"]["include"]}
+    stack = tomllib.loads((ROOT / "orncbf-stack" / "pyproject.toml").read_text())
+    packages = {
+        pattern.split(".")[0].rstrip("*")
+        for pyproject in (project, stack)
+        for pattern in pyproject["tool"]["setuptools"]["packages"]["find"]["include"]
+    }
     copied = {source for c in copies(stages["builder"]) if c.from_stage is None for source in c.sources}
-    assert packages | {"pyproject.toml", project["project"]["readme"], "constraints.txt"} <= copied
+    needed = {"pyproject.toml", "orncbf-stack/pyproject.toml", project["project"]["readme"], "constraints.txt"}
+    assert packages | needed <= copied
+
+
+def test_every_image_installs_the_stack_beside_orncbf(stages: dict[str, Stage]) -> None:
+    # orncbf's extras need orncbf-stack, which no index has: it is installed from its folder.
+    for target in TARGETS:
+        project_installs = [c for c in run_commands(venv_build(stages, target)) if "pip install" in c][1:]
+        assert any("./orncbf-stack" in command.split() for command in project_installs), target
