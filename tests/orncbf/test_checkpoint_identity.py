@@ -21,7 +21,7 @@ from orncbf.checkpoints.read import read_manifest
 from orncbf.checkpoints.registry import RegistryError, resolve_checkpoint_uri
 from orncbf.checkpoints.untrained import write_untrained_checkpoint
 from orncbf.checkpoints.write import write_checkpoint
-from orncbf.cli.main import main
+from orncbf_cli.main import main
 
 
 def checkpoint_id(directory):

@@ -16,10 +16,10 @@ from safetensors.torch import save as save_safetensors
 from orncbf.checkpoints.format import CheckpointError
 from orncbf.checkpoints.load import load_checkpoint
 from orncbf.checkpoints.write import write_checkpoint
-from orncbf.cli.main import main
 from orncbf.store import DatasetReader, StoreError
 from orncbf.training import DatasetGeometry, TrainingError, fit
 from orncbf.training.batches import BatchSource
+from orncbf_cli.main import main
 from schemas.train import parse_train_spec
 from tests.orncbf.training_stores import cached_training_store, tiny_spec
 from tests.services.servers import small_checkpoint

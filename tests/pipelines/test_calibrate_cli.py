@@ -13,10 +13,10 @@ from orncbf.checkpoints.format import WEIGHTS
 from orncbf.checkpoints.load import load_checkpoint
 from orncbf.checkpoints.read import read_manifest
 from orncbf.checkpoints.write import write_checkpoint
-from orncbf.cli.main import main
 from orncbf.store import DatasetReader
 from orncbf.training.calibration import calibrate, unsafe_node_values
 from orncbf.training.geometry import DatasetGeometry
+from orncbf_cli.main import main
 from schemas.margin import SafetyMargin
 from tests.orncbf.training_stores import cached_training_store, tiny_spec
 

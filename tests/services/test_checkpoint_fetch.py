@@ -16,7 +16,7 @@ from orncbf.checkpoints.fetch import pull_checkpoint
 from orncbf.checkpoints.format import CheckpointError
 from orncbf.checkpoints.load import load_checkpoint
 from orncbf.checkpoints.read import read_manifest
-from orncbf.cli.main import main
+from orncbf_cli.main import main
 from tests.services.servers import REPOSITORY, ServerProcess, orncbf_command
 
 BUCKET = "checkpoints"
