@@ -24,9 +24,12 @@ if TYPE_CHECKING:
 AUGMENT_FACTORS = (1, 8)
 # Names the store uses besides the per-sample fields; a state may not take them.
 RESERVED_NAMES = ("shard_done", "failures", "sample", "shard")
-CELL_DIMS = ("cell_x", "cell_y")
+CELL_DIMS = ("cell_x", "cell_y")  # dimension names of the costmap axes (x is axis 0)
+# The target size of a gridded field's inner chunk (`chunk_samples`): at most this many samples
+# and, where one sample allows it, at most this many bytes. Not a hard cap: a sample larger than
+# MAX_CHUNK_BYTES still gets a chunk of its own.
 MAX_CHUNK_SAMPLES = 8
-MAX_CHUNK_BYTES = 512 * 1024  # dimension names of the costmap axes (x is axis 0)
+MAX_CHUNK_BYTES = 512 * 1024
 
 
 @dataclass(frozen=True)
