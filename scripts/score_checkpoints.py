@@ -20,7 +20,7 @@ import numpy as np
 import torch
 
 from orncbf.checkpoint import load_checkpoint, read_manifest
-from orncbf.metrics import NEAR_ZERO
+from orncbf.fit_metrics import NEAR_ZERO
 from orncbf.store import DatasetReader
 from orncbf.training.batches import BatchSource, prefetch
 from orncbf.training.calibration import fit_margin

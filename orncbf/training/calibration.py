@@ -1,7 +1,7 @@
 """The safety margin δ: h − δ with a certified false-safe rate at the patch nodes.
 
 For held-out samples, h is evaluated at every patch node; over the n nodes with V ≤ 0
-(truly unsafe, `orncbf.metrics`), k(δ) = #(h − δ > 0) counts those that h − δ calls safe.
+(truly unsafe, `orncbf.fit_metrics`), k(δ) = #(h − δ > 0) counts those that h − δ calls safe.
 δ is the smallest value ≥ 0 at which the one-sided Clopper-Pearson upper bound on the
 false-safe rate k/n, at `confidence`, is ≤ `epsilon`. The bound grows with k and k(δ)
 falls as δ grows, so δ is read off h sorted over the unsafe nodes: with k* the largest

@@ -22,8 +22,8 @@ import numpy as np
 import torch
 from torch import nn
 
+from orncbf.fit_metrics import ValueMetrics, obstacle_metrics, occupied_cell_points, value_metrics
 from orncbf.losses import Loss
-from orncbf.metrics import ValueMetrics, obstacle_metrics, occupied_cell_points, value_metrics
 from orncbf.model import CBFModel
 from orncbf.training.batches import Batch, BatchSource, Step, obstacle_generator, prefetch
 from orncbf.training.collective import Collective

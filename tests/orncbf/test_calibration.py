@@ -42,7 +42,7 @@ def brute_force_margin(h, value, epsilon, confidence):
     unsafe = value <= 0
     n = int(unsafe.sum())
     for delta in sorted({0.0, *[float(v) for v in h[unsafe] if v > 0]}):
-        k = int(((h - delta > 0) & unsafe).sum())  # the false-safe count of orncbf.metrics, at h − δ
+        k = int(((h - delta > 0) & unsafe).sum())  # the false-safe count of orncbf.fit_metrics, at h − δ
         if clopper_pearson_upper(k, n, confidence) <= epsilon:
             return delta, k, n
     raise AssertionError("unreachable: at the largest h the count is 0")

@@ -5,10 +5,10 @@ import pytest
 import torch
 
 from orncbf.dynamics import DubinsCar
+from orncbf.fit_metrics import obstacle_metrics, occupied_cell_points
 from orncbf.grid import StateGrid, central_patch_slices
 from orncbf.interpolation_torch import bilinear
 from orncbf.losses import rwmse
-from orncbf.metrics import obstacle_metrics, occupied_cell_points
 from orncbf.model import CBFModel, HyperNetworkConfig, MainNetworkSpec, ModelConfig
 from orncbf.sdf import signed_distance
 

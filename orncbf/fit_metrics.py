@@ -1,4 +1,4 @@
-"""Validation metrics of a learned h against the HJ value V (pure torch, no I/O).
+"""How well a learned h fits the HJ value V (validation metrics of training; pure torch, no I/O).
 
 Metrics are kept as additive sums (`ValueMetrics`) so that batches, epochs and DDP
 workers combine exactly: add the per-batch sums (or all-reduce `as_tensor()`), then

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 import torch
 
-from orncbf.metrics import ValueMetrics, obstacle_metrics, occupied_cell_points, value_metrics
+from orncbf.fit_metrics import ValueMetrics, obstacle_metrics, occupied_cell_points, value_metrics
 
 # V:  unsafe unsafe unsafe  safe  safe  safe  (V ≤ 0 is unsafe)
 VALUE = torch.tensor([-1.0, -0.05, 0.0, 0.05, 1.0, 2.0])
