@@ -47,21 +47,30 @@ def loss_scale(batch: Batch, world_size: int) -> float:
     return batch.value.numel() / batch.global_points * world_size
 
 
+@dataclass(frozen=True)
+class StepConfig:
+    """What every training and validation step of a run shares."""
+
+    loss: Loss
+    geometry: DatasetGeometry  # the store's patch origin and resolution
+    collective: Collective  # the workers the sums are pooled over
+    device: torch.device
+
+
 def train_epoch(
     model: nn.Module,
     source: BatchSource,
     steps: list[Step],
+    *,
     optimizer: torch.optim.Optimizer,
-    loss: Loss,
-    geometry: DatasetGeometry,
-    collective: Collective,
-    device: torch.device,
+    config: StepConfig,
     description: str = "",
     progress: bool = True,
 ) -> float:
     """One pass over `steps`; returns the training loss pooled over every point of the epoch."""
     from tqdm import tqdm
 
+    loss, geometry, collective, device = config.loss, config.geometry, config.collective, config.device
     model.train()
     origin = torch.tensor(geometry.origin, device=device)
     sums = torch.zeros(2, dtype=torch.float64)  # Σ loss·points, Σ points
@@ -100,17 +109,16 @@ def validate(
     model: CBFModel,
     source: BatchSource,
     positions: np.ndarray,
+    *,
+    config: StepConfig,
     batch_size: int,
-    loss: Loss,
-    geometry: DatasetGeometry,
-    collective: Collective,
-    device: torch.device,
     seed: int,
     obstacle_points: int,
 ) -> Validation:
     """Loss and `ValueMetrics` pooled over every patch point of the validation samples, and h at
     `obstacle_points` random points inside the occupied cells of each sample (orn makes h < 0
     there by construction; for on the count of h ≥ 0 shows what the construction buys)."""
+    loss, geometry, collective, device = config.loss, config.geometry, config.collective, config.device
     model.eval()
     origin = torch.tensor(geometry.origin, device=device)
     lower, upper = (torch.as_tensor(b, dtype=torch.float64) for b in geometry.state_bounds())

@@ -36,7 +36,7 @@ from orncbf.training.calibration import CalibrationError, calibrate_run
 from orncbf.training.collective import Collective, SingleProcess
 from orncbf.training.geometry import DatasetGeometry
 from orncbf.training.log import EpochLog
-from orncbf.training.loop import NonFiniteLossError, epoch_record, train_epoch, validate
+from orncbf.training.loop import NonFiniteLossError, StepConfig, epoch_record, train_epoch, validate
 from orncbf.training.schedule import learning_rate, make_adam, set_learning_rate
 
 if TYPE_CHECKING:
@@ -117,6 +117,7 @@ def fit(
         log = EpochLog(out, resume_after_epoch=start - 1 if resume else None, tensorboard=spec.tensorboard)
     source = BatchSource(reader, geometry, collective.rank, collective.world_size, spec.points_per_sample)
     loss = make_loss(spec.loss.name, spec.loss.alpha, spec.loss.beta, spec.loss.false_safe_weight)
+    step_config = StepConfig(loss=loss, geometry=geometry, collective=collective, device=device)
     manifest_base = _manifest_base(spec, reader, geometry, train_positions, val_positions)
     records: list[dict[str, Any]] = []
     try:
@@ -128,14 +129,25 @@ def fit(
             show = progress and collective.rank == 0
             try:
                 train_loss = train_epoch(
-                    trained, source, steps, optimizer, loss, geometry, collective, device, f"epoch {epoch}", show
+                    trained,
+                    source,
+                    steps,
+                    optimizer=optimizer,
+                    config=step_config,
+                    description=f"epoch {epoch}",
+                    progress=show,
                 )
             except NonFiniteLossError as error:
                 raise TrainingError(str(error)) from None
             validation = validate(
-                model, source, val_positions, spec.batch_size, loss, geometry, collective, device,
-                spec.seed, spec.obstacle_points_per_sample,
-            )  # fmt: skip
+                model,
+                source,
+                val_positions,
+                config=step_config,
+                batch_size=spec.batch_size,
+                seed=spec.seed,
+                obstacle_points=spec.obstacle_points_per_sample,
+            )
             seconds = time.perf_counter() - began
             samples = sum(len(s.positions) for s in steps)
             record = epoch_record(epoch, lr, train_loss, validation, seconds, samples)
