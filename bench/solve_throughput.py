@@ -19,7 +19,9 @@ from __future__ import annotations
 import argparse
 import json
 import platform
+import sys
 import time
+from pathlib import Path
 
 import hj_reachability as hj
 import jax.numpy as jnp
@@ -28,11 +30,12 @@ import numpy as np
 from orncbf.costmaps.sampling import sample_costmaps as sample_costmaps_from
 from orncbf.dynamics import make_dynamics
 from orncbf.grid import StateGrid, central_patch_slices
-from orncbf.hj_dynamics import HJDynamics
 from orncbf.reachability import ReachabilitySolver, SolverSettings
 from orncbf.sdf import signed_distance
 from orncbf.symmetry import augmentation_plan, transform_costmap, transform_values
 from schemas.costmaps import paper_forest, paper_warehouse
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # the tests' hj_reachability adapter
 
 PAPER = {
     "dubins_car": {"grid": (100, 100, 30), "resolution": 0.06},
@@ -91,6 +94,8 @@ def main() -> None:
         print(f"reference: converged={result.converged} t={result.final_time:.1f}s last|ΔV|={result.last_delta:.1e}")
 
     # --- common pattern ----------------------------------------------------------------
+    from tests.orncbf.reference_hj_dynamics import HJDynamics
+
     hj_dynamics, hj_grid = HJDynamics(dynamics), grid.to_hj()
     start = time.perf_counter()
     common_errors = []

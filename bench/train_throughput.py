@@ -41,6 +41,7 @@ import yaml
 from torch.func import functional_call
 
 REPO = Path(__file__).parents[1]
+sys.path.insert(0, str(REPO))  # the tests' plain main network, the loop this benchmark times against
 METRICS = ("val_loss", "val_rmse", "val_near_zero_rmse", "val_iou", "val_false_safe_rate", "val_false_unsafe_rate")
 
 
@@ -104,12 +105,13 @@ def loop_forward(model: Any, main: Any, sdf: torch.Tensor, states: torch.Tensor,
 def run_epoch_variant(variant: str, store: str, epochs: int) -> dict[str, Any]:
     """Train `epochs` epochs with `variant` ('batched' or 'loop'); time the last one."""
     from orncbf.losses import make_loss
-    from orncbf.model import CBFModel, MainNetwork
+    from orncbf.model import CBFModel
     from orncbf.store import DatasetReader
     from orncbf.training import model_config
     from orncbf.training.batches import BatchSource, prefetch, split_positions
     from orncbf.training.geometry import DatasetGeometry
     from schemas.train import parse_train_spec
+    from tests.orncbf.reference_main_network import PlainMainNetwork
 
     torch.set_num_threads(1)
     spec = parse_train_spec(base_spec())
@@ -118,7 +120,7 @@ def run_epoch_variant(variant: str, store: str, epochs: int) -> dict[str, Any]:
     train, _ = split_positions(reader, spec.val_fraction, spec.seed)
     torch.manual_seed(0)
     model = CBFModel(model_config(spec, geometry))
-    main = MainNetwork(model.config.main)
+    main = PlainMainNetwork(model.config.main)
     optimizer = torch.optim.Adam(model.parameters(), lr=1e-4)
     loss = make_loss("rwmse")
     source = BatchSource(reader, geometry)
@@ -183,8 +185,9 @@ def paper_step(repeats: int = 3) -> dict[str, Any]:
     from orncbf.dynamics import DubinsCar
     from orncbf.grid import StateGrid, central_patch_slices
     from orncbf.losses import make_loss
-    from orncbf.model import CBFModel, MainNetwork, MainNetworkSpec, ModelConfig
+    from orncbf.model import CBFModel, MainNetworkSpec, ModelConfig
     from orncbf.sdf import signed_distance
+    from tests.orncbf.reference_main_network import PlainMainNetwork
 
     torch.set_num_threads(1)
     grid = StateGrid.for_costmap(DubinsCar(), (100, 100, 30), 0.06)
@@ -196,7 +199,7 @@ def paper_step(repeats: int = 3) -> dict[str, Any]:
     origin = torch.tensor([-3.0, -3.0])
     torch.manual_seed(0)
     model = CBFModel(ModelConfig("orn", MainNetworkSpec.for_state_grid(grid)))
-    main = MainNetwork(model.config.main)
+    main = PlainMainNetwork(model.config.main)
     target = torch.randn(16, states.shape[1]) * 0.3
     optimizer = torch.optim.Adam(model.parameters(), lr=1e-4)
     loss = make_loss("rwmse")

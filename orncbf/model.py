@@ -259,29 +259,6 @@ def main_network(features: torch.Tensor, params: dict[str, torch.Tensor]) -> tor
     return a.squeeze(-1)  # (B, N)
 
 
-class MainNetwork(nn.Module):
-    """The same MLP as a plain module (SIREN init); `params=` overrides its parameters."""
-
-    def __init__(self, spec: MainNetworkSpec) -> None:
-        super().__init__()
-        self.spec = spec
-        self.layers = nn.ModuleList(nn.Linear(fan_in, fan_out) for fan_in, fan_out in spec.layer_sizes)
-        with torch.no_grad():
-            for name, parameter in self.named_parameters():
-                bound = math.sqrt(3 * spec.target_variance(name))  # U(±b) has variance b²/3
-                parameter.uniform_(-bound, bound)
-
-    def forward(self, features: torch.Tensor, params: dict[str, torch.Tensor] | None = None) -> torch.Tensor:
-        """features (N, F) -> z (N,), with this module's parameters or `params` (unbatched)."""
-        params = dict(self.named_parameters()) if params is None else params
-        a = features
-        for k in range(len(self.layers)):
-            a = F.linear(a, params[f"layers.{k}.weight"], params[f"layers.{k}.bias"])
-            if k < len(self.layers) - 1:
-                a = torch.sin(a)
-        return a.squeeze(-1)
-
-
 # --- hypernetwork --------------------------------------------------------------------
 
 

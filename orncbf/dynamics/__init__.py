@@ -1,4 +1,4 @@
-"""Robot models in control-affine form (numpy-only; the HJ adapter is in `orncbf.hj_dynamics`)."""
+"""Robot models in control-affine form (numpy-only; `orncbf.hj_integrator` precomputes f and g for the HJ solve)."""
 
 from orncbf.dynamics.base import ControlAffineDynamics, StateDim, SymmetryRole
 from orncbf.dynamics.double_integrator import DoubleIntegrator2D

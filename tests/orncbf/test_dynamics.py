@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from orncbf.dynamics import DoubleIntegrator2D, DubinsCar, DynamicsError, dynamics_name, make_dynamics
-from orncbf.hj_dynamics import HJDynamics
+from tests.orncbf.reference_hj_dynamics import HJDynamics
 
 
 def random_states(dynamics, count, rng):

@@ -14,7 +14,6 @@ from orncbf.model import (
     PAYLOAD_FORMAT,
     CBFModel,
     HyperNetworkConfig,
-    MainNetwork,
     MainNetworkSpec,
     ModelConfig,
     ModelConfigError,
@@ -22,6 +21,7 @@ from orncbf.model import (
     main_network,
 )
 from orncbf.sdf import signed_distance
+from tests.orncbf.reference_main_network import PlainMainNetwork
 
 SMALL = HyperNetworkConfig(channels=(4, 8), pooled_size=2, latent_dim=32)
 
@@ -66,11 +66,11 @@ def test_batched_main_network_equals_plain_module_per_observation(grid):
     params = model.emit(sdf)
     batched = main_network(features, params)  # (3, 50)
     for b in range(3):
-        plain = MainNetwork(spec).double()
+        plain = PlainMainNetwork(spec).double()
         plain.load_state_dict({name: tensor[b] for name, tensor in params.items()})
         torch.testing.assert_close(batched[b], plain(features[b]), rtol=0, atol=1e-6)
         # and the same in float32, the training dtype
-        plain32 = MainNetwork(spec)
+        plain32 = PlainMainNetwork(spec)
         plain32.load_state_dict({name: tensor[b].float() for name, tensor in params.items()})
         single = main_network(features[b : b + 1].float(), {k: v[b : b + 1].float() for k, v in params.items()})
         torch.testing.assert_close(single[0], plain32(features[b].float()), rtol=0, atol=1e-5)
@@ -79,11 +79,11 @@ def test_batched_main_network_equals_plain_module_per_observation(grid):
 def test_params_argument_reproduces_the_plain_forward():
     torch.manual_seed(1)
     spec = MainNetworkSpec.for_state_grid(DUBINS, patch=(4, 4))
-    network = MainNetwork(spec)
+    network = PlainMainNetwork(spec)
     features = featurise(patch_states(DUBINS).float(), spec)
     own = {name: p.detach().clone() for name, p in network.named_parameters()}
     torch.testing.assert_close(network(features, params=own), network(features), rtol=0, atol=0)
-    other = MainNetwork(spec)
+    other = PlainMainNetwork(spec)
     assert not torch.allclose(network(features, params=dict(other.named_parameters())), network(features))
 
 
@@ -108,8 +108,8 @@ def test_emitted_parameters_start_with_siren_variance_and_depend_on_the_observat
     assert 0.5 < biases < 2.0
     # different observations get different main networks from the first step
     assert np.mean(spread) > 0.1  # PyTorch's default CNN init gives ~1e-3
-    # a plain MainNetwork draws from the same targets
-    plain = MainNetwork(spec)
+    # a PlainMainNetwork draws from the same targets
+    plain = PlainMainNetwork(spec)
     first = plain.layers[0].weight.detach()
     bound = spec.omega_0 / spec.feature_dim
     assert float(first.abs().max()) <= bound and float(first.abs().max()) > 0.8 * bound

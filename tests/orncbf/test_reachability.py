@@ -221,7 +221,7 @@ def test_fused_steps_equal_hj_reachability_step(dynamics, shape, r, accuracy):
     import hj_reachability as hj
     import jax.numpy as jnp
 
-    from orncbf.hj_dynamics import HJDynamics
+    from tests.orncbf.reference_hj_dynamics import HJDynamics
 
     grid = StateGrid.for_costmap(dynamics, shape, r)
     solver = ReachabilitySolver(dynamics, grid, SolverSettings(accuracy=accuracy, window=0.5, patch=(4, 4)))

@@ -1,4 +1,8 @@
-"""The hj_reachability form of a `ControlAffineDynamics`: the control maximises V.
+"""A reference for the tests and the solve benchmark: a `ControlAffineDynamics` in
+hj_reachability's own form, so `hj.step` and `hj.solve` can run our models (the control
+maximises V). The library's solver does not use it (`orncbf.hj_integrator` is its own
+fused scheme); the tests compare that scheme with `hj.step` through this adapter, and
+`bench/solve_throughput.py` times the common `hj.solve` pattern with it.
 
 One adapter class serves every model because the models are written against the
 array module `xp`; the adapter hands them `jax.numpy`. Adapters compare equal when
@@ -12,7 +16,6 @@ from typing import Any
 
 import hj_reachability as hj
 import jax.numpy as jnp
-import numpy as np
 
 from orncbf.dynamics import ControlAffineDynamics
 
@@ -49,7 +52,3 @@ class HJDynamics(hj.ControlAndDisturbanceAffineDynamics):
 
     def __hash__(self) -> int:
         return hash(("HJDynamics", self.model))
-
-
-def max_control_magnitudes(model: ControlAffineDynamics) -> np.ndarray:
-    return np.maximum(np.abs(model.control_lower), np.abs(model.control_upper))
