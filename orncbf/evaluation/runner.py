@@ -13,9 +13,8 @@ from __future__ import annotations
 
 import importlib.util
 import math
-import os
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -33,7 +32,6 @@ if TYPE_CHECKING:
     from schemas.evaluation import EvaluationSpec
 
 LEARNED = ("orn", "on")
-TOKEN_VARIABLE = "ORNCBF_AUTH_TOKEN"  # the model server's bearer token, as `orncbf serve` reads it
 DEFAULT_ORACLE_NODES = {DubinsCar.name: (18,), DoubleIntegrator2D.name: (11, 11)}
 
 
@@ -44,10 +42,12 @@ class EvaluationError(ValueError):
 @dataclass(frozen=True)
 class LearnedSource:
     """Where a learned filter's payloads come from: a checkpoint directory loaded in this
-    process, or the base URL of a model server serving one (`server=True`)."""
+    process, or the base URL of a model server serving one (`server=True`, with the server's
+    bearer `token` where it wants one; the command line reads it from the environment)."""
 
     uri: str
     server: bool = False
+    token: str | None = field(default=None, repr=False)
 
 
 @dataclass
@@ -65,7 +65,7 @@ def source_manifest(source: LearnedSource) -> dict[str, Any]:
     if source.server:
         from orncbf.client import ModelClient
 
-        with ModelClient(source.uri, token=os.environ.get(TOKEN_VARIABLE)) as client:
+        with ModelClient(source.uri, token=source.token) as client:
             info = client.model_info()
         dynamics = {"name": info["dynamics"]["name"], "parameters": info["dynamics"]["parameters"]}
         return {
@@ -274,7 +274,7 @@ def learned_filter(
     if source.server:
         from orncbf.evaluation.remote import ServerPayloads
 
-        payloads = ServerPayloads(source.uri, os.environ.get(TOKEN_VARIABLE), margin)
+        payloads = ServerPayloads(source.uri, source.token, margin)
         return LearnedCBF(name, dynamics, payloads, alpha)
     from orncbf.checkpoint import load_checkpoint
 

@@ -10,10 +10,13 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 from pathlib import Path
 from typing import Any
 
 from schemas.evaluation import FILTERS, EvaluationSpec, parse_evaluation_spec
+
+TOKEN_VARIABLE = "ORNCBF_AUTH_TOKEN"  # the model server's bearer token, as `orncbf serve` reads it
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -70,16 +73,19 @@ def adjusted(spec: EvaluationSpec, args: argparse.Namespace) -> EvaluationSpec:
 
 
 def learned_sources(args: argparse.Namespace) -> dict[str, Any]:
-    """{variant: LearnedSource} from --checkpoint and --server; one per variant."""
+    """{variant: LearnedSource} from --checkpoint and --server (with the token of $ORNCBF_AUTH_TOKEN,
+    where set); one per variant."""
     from orncbf.evaluation.runner import LearnedSource, source_manifest
 
     sources: dict[str, Any] = {}
-    given = [(uri, False) for uri in args.checkpoint] + [(url, True) for url in args.server]
-    for uri, server in given:
-        source = LearnedSource(uri, server)
+    token = os.environ.get(TOKEN_VARIABLE)
+    given = [LearnedSource(uri) for uri in args.checkpoint]
+    given += [LearnedSource(url, server=True, token=token) for url in args.server]
+    for source in given:
         variant = source_manifest(source).get("variant")
         if variant in sources:
-            raise ValueError(f"two learned models of variant {variant!r} ({sources[variant].uri} and {uri}); give one")
+            first = sources[variant].uri
+            raise ValueError(f"two learned models of variant {variant!r} ({first} and {source.uri}); give one")
         sources[str(variant)] = source
     return sources
 

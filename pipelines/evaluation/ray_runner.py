@@ -47,7 +47,9 @@ def work_items(spec: EvaluationSpec, filters: Sequence[str]) -> list[Item]:
 class EvaluationWorker:
     """Holds one `Evaluation`; `run` is one item."""
 
-    def __init__(self, spec_json: str, sources: Mapping[str, tuple[str, bool]], filters: Sequence[str]) -> None:
+    def __init__(
+        self, spec_json: str, sources: Mapping[str, tuple[str, bool, str | None]], filters: Sequence[str]
+    ) -> None:
         import torch
 
         torch.set_num_threads(1)
@@ -56,7 +58,7 @@ class EvaluationWorker:
 
             limit_jax_threads(1)
         spec = EvaluationSpec.model_validate_json(spec_json)
-        learned = {name: LearnedSource(uri, server) for name, (uri, server) in sources.items()}
+        learned = {name: LearnedSource(uri, server, token) for name, (uri, server, token) in sources.items()}
         self.evaluation = Evaluation(spec, learned, filters)
 
     def run(self, item: Item) -> dict[str, Any]:
@@ -81,7 +83,7 @@ def run_on_ray(
     count = workers or max(1, int(ray.cluster_resources().get("CPU", 1)))
     count = max(1, min(count, len(items)))
     actor = ray.remote(num_cpus=1)(EvaluationWorker).options(runtime_env={"env_vars": WORKER_ENV})
-    plain = {name: (source.uri, source.server) for name, source in sources.items()}
+    plain = {name: (source.uri, source.server, source.token) for name, source in sources.items()}
     pool = ray.util.ActorPool([actor.remote(spec.model_dump_json(), plain, list(filters)) for _ in range(count)])
     results = []
     for result in pool.map_unordered(lambda worker, item: worker.run.remote(item), list(items)):

@@ -1,5 +1,7 @@
-"""Bearer auth on and off, and `orncbf.client` against the real servers (runtime objects back, errors typed)."""
+"""Bearer auth on and off, and `orncbf.client` against the real servers (runtime objects back, errors typed);
+the evaluation sends the token it is given, which `orncbf evaluate` reads from the environment."""
 
+import argparse
 import subprocess
 import sys
 
@@ -77,6 +79,30 @@ def test_client_raises_server_errors_with_field_and_expectation(server, auth_ser
     with ModelClient(auth_server.url) as client, pytest.raises(ServerError) as refused:
         client.model_info()
     assert refused.value.status == 401
+
+
+def test_evaluation_sends_the_token_it_is_given_and_the_command_line_reads_it(auth_server, monkeypatch):
+    from orncbf.evaluation import Evaluation, LearnedSource
+    from pipelines.evaluation.cli import learned_sources
+    from schemas.evaluation import parse_evaluation_spec
+
+    spec = parse_evaluation_spec(
+        {"dynamics": {"name": "double_integrator_2d"}, "time_limit": 0.5, "sets": [{"name": "a", "count": 1}],
+         "filters": ["on"]}
+    )  # fmt: skip
+    monkeypatch.delenv("ORNCBF_AUTH_TOKEN", raising=False)
+    with pytest.raises(ServerError) as refused:
+        Evaluation(spec, learned_sources(argparse.Namespace(checkpoint=[], server=[auth_server.url])))
+    assert refused.value.status == 401
+    monkeypatch.setenv("ORNCBF_AUTH_TOKEN", TOKEN)
+    sources = learned_sources(argparse.Namespace(checkpoint=[], server=[auth_server.url]))
+    assert sources["on"] == LearnedSource(auth_server.url, server=True, token=TOKEN)
+    assert TOKEN not in repr(sources["on"])  # nor in a log line that prints the source
+    monkeypatch.delenv("ORNCBF_AUTH_TOKEN")  # the library reads no environment: the source carries it
+    evaluation = Evaluation(spec, sources)
+    run = evaluation.run("a", 0, "on")  # /v1/model, then /v1/weights per observation
+    evaluation.plugins["on"].filter.payloads.close()
+    assert run["record"]["h_min"] is not None
 
 
 ROBOT_SCRIPT = """
