@@ -14,20 +14,6 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
-FILTERS: tuple[str, ...] = (
-    "orn",
-    "on",
-    "ecbf",
-    "sdf_cbf",
-    "oracle",
-    "none",
-    # the MPC planners alone and the learned filters over SDF-MPC (orncbf.evaluation.methods)
-    "sdf_mpc",
-    "dcbf_mpc",
-    "orn+sdf_mpc",
-    "on+sdf_mpc",
-)
-
 
 class EvaluationSpecError(ValueError):
     """An evaluation spec that does not validate; the message lists every problem."""
@@ -257,9 +243,13 @@ class EvaluationSpec(_Strict):
     @field_validator("filters")
     @classmethod
     def _known_filters(cls, filters: tuple[str, ...]) -> tuple[str, ...]:
-        unknown = [f for f in filters if f not in FILTERS]
+        # The accepted names are the library's registry of methods, which builds them; imported
+        # here, when a spec names its filters, so that the other schemas never load the library.
+        from orncbf.evaluation.filters import METHOD_NAMES
+
+        unknown = [f for f in filters if f not in METHOD_NAMES]
         if unknown or len(set(filters)) != len(filters):
-            raise ValueError(f"filters {list(filters)}: each must appear once and be one of {list(FILTERS)}")
+            raise ValueError(f"filters {list(filters)}: each must appear once and be one of {list(METHOD_NAMES)}")
         return filters
 
     @model_validator(mode="after")

@@ -4,19 +4,43 @@ payload → numpy runtime; every tick, the runtime's CBF-QP (paper Fig. 2).
 Where the payload comes from is a `PayloadSource`: the checkpoint's model in this
 process (`ModelPayloads`, torch) or the model server over HTTP (`orncbf.evaluation.remote`).
 Both hand the runtime the same JSON-able payload, so the filter downstream of it is
-the same code either way.
+the same code either way. A `LearnedSource` says which: a checkpoint directory, or a
+server's URL with its bearer token.
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from typing import Any, Protocol
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any, Protocol
 
 from orncbf.dynamics import ControlAffineDynamics
 from orncbf.evaluation.robot_centred import RobotCentredFilter
 from orncbf.runtime import MainNetwork, SafetyFilter
 from orncbf.sdf import signed_distance
 from orncbf.sim import Observation
+
+if TYPE_CHECKING:
+    from schemas.evaluation import EvaluationSpec
+
+
+@dataclass(frozen=True)
+class LearnedSource:
+    """Where a learned filter's payloads come from: a checkpoint directory loaded in this
+    process, or the base URL of a model server serving one (`server=True`, with the server's
+    bearer `token` where it wants one; the command line reads it from the environment)."""
+
+    uri: str
+    server: bool = False
+    token: str | None = field(default=None, repr=False)
+
+
+def learned_margin(spec: EvaluationSpec, manifest: Mapping[str, Any]) -> float:
+    """The δ a learned filter subtracts from h: the spec's `margin` (`orncbf evaluate --margin`)
+    where set, else the checkpoint's calibrated one (0 where it has none)."""
+    from schemas.margin import margin_delta
+
+    return spec.margin if spec.margin is not None else margin_delta(manifest)
 
 
 class PayloadSource(Protocol):

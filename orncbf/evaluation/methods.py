@@ -1,4 +1,4 @@
-"""Evaluation methods: a safety filter over a nominal controller, and the MPC horizon sweep.
+"""Run labels and planners of the evaluation methods (the methods: `orncbf.evaluation.filters`).
 
 A method name is a filter (`orn`, `sdf_cbf`, `none`, ...: over the obstacle-blind nominal
 controller), a planner (`sdf_mpc`, `dcbf_mpc`: the MPC alone) or `filter+planner`
@@ -15,24 +15,21 @@ from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
 from orncbf.dynamics import DubinsCar
+from orncbf.evaluation.filters import METHODS, PLANNERS
 
 if TYPE_CHECKING:
     from orncbf.evaluation.sdf_mpc import SDFMPC
     from orncbf.sim import Sensor
     from schemas.evaluation import MPCSpec
 
-PLANNERS = ("sdf_mpc", "dcbf_mpc")
 _LABEL = re.compile(r"^(?P<method>.+)@N(?P<horizon>[0-9]+)$")
 
 
 def split_method(name: str) -> tuple[str, str | None]:
-    """(filter, planner or None): `orn+sdf_mpc` → (orn, sdf_mpc), `sdf_mpc` → (none, sdf_mpc), `orn` → (orn, None)."""
-    if name in PLANNERS:
-        return "none", name
-    first, plus, second = name.rpartition("+")
-    if plus and second in PLANNERS:
-        return first, second
-    return name, None
+    """(filter, planner or None): `orn+sdf_mpc` → (orn, sdf_mpc), `sdf_mpc` → (none, sdf_mpc), `orn` → (orn, None);
+    a name that is no method (a run label among them) is (name, None)."""
+    method = METHODS.get(name)
+    return (method.filter, method.planner) if method is not None else (name, None)
 
 
 def run_labels(methods: Sequence[str], horizons: Sequence[int]) -> tuple[str, ...]:
@@ -55,9 +52,8 @@ def parse_label(label: str) -> tuple[str, int | None]:
 def build_planner(
     planner: str, dynamics: DubinsCar, sensor: Sensor, options: MPCSpec, horizon: int, control_rate: float
 ) -> SDFMPC:
-    """The planner `planner` for `sensor`'s grid at `horizon` steps (imports casadi)."""
-    from orncbf.evaluation.dcbf_mpc import DCBFMPC
-    from orncbf.evaluation.sdf_mpc import SDFMPC, MPCSettings
+    """The planner `planner` (a name of `PLANNERS`) for `sensor`'s grid at `horizon` steps (imports casadi)."""
+    from orncbf.evaluation.sdf_mpc import MPCSettings
 
     settings = MPCSettings(
         horizon=horizon,
@@ -70,5 +66,4 @@ def build_planner(
         max_solve_s=options.max_solve_s,
         max_iter=options.max_iter,
     )
-    kind = DCBFMPC if planner == "dcbf_mpc" else SDFMPC
-    return kind(dynamics, sensor.cells, sensor.resolution, settings, control_rate)
+    return PLANNERS[planner].build(dynamics, sensor.cells, sensor.resolution, settings, control_rate)

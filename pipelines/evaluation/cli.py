@@ -14,12 +14,14 @@ import os
 from pathlib import Path
 from typing import Any
 
-from schemas.evaluation import FILTERS, EvaluationSpec, parse_evaluation_spec
+from schemas.evaluation import EvaluationSpec, parse_evaluation_spec
 
 TOKEN_VARIABLE = "ORNCBF_AUTH_TOKEN"  # the model server's bearer token, as `orncbf serve` reads it
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from orncbf.evaluation.filters import METHOD_NAMES
+
     parser.add_argument("spec", type=Path, help="evaluation spec (.yaml, .yml or .json), e.g. specs/evaluate/*.yaml")
     parser.add_argument(
         "--checkpoint", action="append", default=[], metavar="URI", help="a checkpoint directory (repeat: orn and on)"
@@ -27,7 +29,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--server", action="append", default=[], metavar="URL", help="a model server serving a learned filter"
     )
-    parser.add_argument("--filters", help=f"comma-separated, from {', '.join(FILTERS)} (default: the spec's)")
+    parser.add_argument("--filters", help=f"comma-separated, from {', '.join(METHOD_NAMES)} (default: the spec's)")
     parser.add_argument("--out", required=True, type=Path, help="output directory")
     parser.add_argument("--count", type=int, help="at most this many scenarios per set (quick runs)")
     parser.add_argument("--oracle-scenarios", type=int, help="scenarios per set for the oracle (overrides the spec)")
@@ -75,7 +77,8 @@ def adjusted(spec: EvaluationSpec, args: argparse.Namespace) -> EvaluationSpec:
 def learned_sources(args: argparse.Namespace) -> dict[str, Any]:
     """{variant: LearnedSource} from --checkpoint and --server (with the token of $ORNCBF_AUTH_TOKEN,
     where set); one per variant."""
-    from orncbf.evaluation.runner import LearnedSource, source_manifest
+    from orncbf.evaluation.learned import LearnedSource
+    from orncbf.evaluation.runner import source_manifest
 
     sources: dict[str, Any] = {}
     token = os.environ.get(TOKEN_VARIABLE)
@@ -92,18 +95,19 @@ def learned_sources(args: argparse.Namespace) -> dict[str, Any]:
 
 def run(args: argparse.Namespace) -> int:
     from orncbf.dynamics import make_dynamics
-    from orncbf.evaluation import validate_filters
-    from orncbf.evaluation.runner import learned_margin, sensor_for, source_manifest
+    from orncbf.evaluation.filters import METHOD_NAMES, validate_filters
+    from orncbf.evaluation.learned import learned_margin
+    from orncbf.evaluation.runner import sensor_for, source_manifest
 
     spec = adjusted(load_spec(args.spec), args)
     filters = tuple(f.strip() for f in args.filters.split(",") if f.strip()) if args.filters else spec.filters
     if not filters:
-        raise ValueError(f"--filters {args.filters!r} names no filter; accepted: {', '.join(FILTERS)}")
+        raise ValueError(f"--filters {args.filters!r} names no filter; accepted: {', '.join(METHOD_NAMES)}")
     if args.workers is not None and args.workers < 1:
         raise ValueError(f"--workers must be >= 1, got {args.workers}")
     dynamics = make_dynamics(spec.dynamics.name, dict(spec.dynamics.parameters))
     sources = learned_sources(args)
-    validate_filters(filters, dynamics, sources, FILTERS)
+    validate_filters(filters, dynamics, sources)
     manifests = {name: source_manifest(source) for name, source in sources.items()}
     for name in filters:
         sensor_for(spec, name, manifests)  # refuse a missing observation size before Ray starts

@@ -28,6 +28,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from orncbf.evaluation.diagnosis import CAUSES, cause_counts, diagnose
+    from orncbf.evaluation.filters import ORACLE
     from orncbf.evaluation.oracle import OracleCBF
     from orncbf.evaluation.runner import Evaluation
     from orncbf.evaluation.scenarios import build_scenario
@@ -56,9 +57,9 @@ def run(args: argparse.Namespace) -> int:
     torch.set_num_threads(1)
     limit_jax_threads(1)
     sources = learned_sources(argparse.Namespace(checkpoint=args.checkpoint, server=[]))
-    filters = [args.filter, "oracle"] if args.filter != "oracle" else ["oracle"]
+    filters = [args.filter, ORACLE] if args.filter != ORACLE else [ORACLE]
     evaluation = Evaluation(spec, sources, filters=filters)
-    oracle = evaluation.plugins["oracle"].filter
+    oracle = evaluation.plugins[ORACLE].filter
     assert isinstance(oracle, OracleCBF)
     plugin = evaluation.plugins[args.filter]
     sets = {s.name: s for s in spec.sets}

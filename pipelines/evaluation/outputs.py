@@ -10,7 +10,7 @@ from pathlib import Path
 from typing import Any
 
 from orncbf.dynamics import make_dynamics
-from orncbf.evaluation import build_scenario
+from orncbf.evaluation import FILTERS, build_scenario
 from orncbf.evaluation.figures import plot_h, plot_outcomes, plot_success_rates, plot_trajectories
 from orncbf.evaluation.horizon_sweep import plot_success_vs_horizon, sweep_markdown, sweep_points
 from orncbf.evaluation.methods import run_labels
@@ -82,7 +82,9 @@ def write_outputs(
         if "series" in r:
             by_scenario.setdefault((r["set"], r["index"]), {})[r["filter"]] = r
     sets = {s.name: s for s in spec.sets}
-    learned_first = next((f for f in ("orn", "on", "oracle") if f in filters), None)
+    # the observation drawn beside the paths: what a learned filter (else the oracle) saw
+    seers = [name for name, kind in FILTERS.items() if kind.learned or kind.solves_hj]
+    learned_first = next((f for f in seers if f in filters), None)
     for (set_name, index), runs in sorted(by_scenario.items()):
         scenario = build_scenario(spec, sets[set_name], index, dynamics)
         plot_trajectories(figures / f"trajectories_{set_name}_{index}.png", scenario, runs, learned_first)

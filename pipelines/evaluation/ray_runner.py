@@ -13,7 +13,8 @@ from typing import Any
 
 import ray
 
-from orncbf.evaluation import Evaluation, LearnedSource
+from orncbf.evaluation import FILTERS, Evaluation, LearnedSource
+from orncbf.evaluation.filters import run_cost
 from orncbf.evaluation.methods import run_labels
 from pipelines.ray_cluster import available_cpus, join_or_start
 from schemas.evaluation import EvaluationSpec
@@ -25,9 +26,6 @@ WORKER_ENV = {
     "XLA_FLAGS": "--xla_force_host_platform_device_count=1",
     "JAX_PLATFORMS": "cpu",
 }
-# slowest first: the oracle solves HJ per observation, the learned filters run a CNN per observation
-COST_ORDER = {"oracle": 0, "orn": 1, "on": 1}
-
 Item = tuple[str, int, str, bool]  # (set, scenario index, filter, keep the series for figures)
 
 
@@ -35,13 +33,14 @@ def work_items(spec: EvaluationSpec, filters: Sequence[str]) -> list[Item]:
     """Every (set, index, filter) to run, slowest filter first; the oracle only on its `scenarios`."""
     items = []
     for name in run_labels(filters, spec.mpc.horizons):  # a method with an MPC planner once per horizon
+        kind = FILTERS.get(name)  # None for `method@N<horizon>`
         for scenario_set in spec.sets:
             count = scenario_set.count
-            if name == "oracle" and spec.oracle.scenarios is not None:
+            if kind is not None and kind.solves_hj and spec.oracle.scenarios is not None:
                 count = min(count, spec.oracle.scenarios)
             for index in range(count):
                 items.append((scenario_set.name, index, name, index < spec.trajectory_plots))
-    return sorted(items, key=lambda item: COST_ORDER.get(item[2], 2))
+    return sorted(items, key=lambda item: run_cost(item[2]))
 
 
 class EvaluationWorker:
@@ -53,7 +52,7 @@ class EvaluationWorker:
         import torch
 
         torch.set_num_threads(1)
-        if "oracle" in filters:
+        if any(FILTERS[name].solves_hj for name in filters if name in FILTERS):
             from pipelines.datagen.worker_env import limit_jax_threads
 
             limit_jax_threads(1)

@@ -42,10 +42,9 @@ def resolved(spec: EvaluationSpec, args: argparse.Namespace, filters: Sequence[s
     checkpoint's observation, written in, so that every run of a sweep sees one observation size;
     every filter is checked to fit before anything runs."""
     from orncbf.dynamics import make_dynamics
-    from orncbf.evaluation import validate_filters
+    from orncbf.evaluation.filters import validate_filters
     from orncbf.evaluation.runner import sensor_for, source_manifest
     from pipelines.evaluation.cli import learned_sources
-    from schemas.evaluation import FILTERS
 
     if args.workers is not None and args.workers < 1:
         raise ValueError(f"--workers must be >= 1, got {args.workers}")
@@ -61,7 +60,7 @@ def resolved(spec: EvaluationSpec, args: argparse.Namespace, filters: Sequence[s
         sensor["cells"] = sensor["cells"] or int(observation["shape"][0])
         sensor["resolution"] = sensor["resolution"] or float(observation["resolution"])
     spec = parse_evaluation_spec(data)
-    validate_filters(filters, make_dynamics(spec.dynamics.name, dict(spec.dynamics.parameters)), sources, FILTERS)
+    validate_filters(filters, make_dynamics(spec.dynamics.name, dict(spec.dynamics.parameters)), sources)
     for name in filters:
         sensor_for(spec, name, manifests)  # refuse a missing observation size before Ray starts
     return spec, sources

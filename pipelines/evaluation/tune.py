@@ -19,6 +19,8 @@ from pathlib import Path
 from pipelines.evaluation import sweep_options
 from pipelines.evaluation.cli import load_spec
 
+ECBF = "ecbf"  # the filter whose gains are tuned
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("spec", type=Path, help="evaluation spec (.yaml, .yml or .json), e.g. specs/evaluate/*.yaml")
@@ -30,6 +32,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from orncbf.evaluation.filters import FILTERS
     from orncbf.evaluation.metrics import summarise
     from orncbf.evaluation.tuning import (
         gain_grid,
@@ -43,12 +46,13 @@ def run(args: argparse.Namespace) -> int:
     from pipelines.evaluation.outputs import machine
 
     spec = load_spec(args.spec)
-    if spec.dynamics.name != "double_integrator_2d":
+    ecbf = FILTERS[ECBF]
+    if ecbf.robot is not None and spec.dynamics.name != ecbf.robot.name:
         raise ValueError(f"the ECBF is the double integrator's; spec {args.spec} simulates {spec.dynamics.name}")
     k0s = sweep_options.parse_list("--k0", args.k0, float, "0.5,1,2,4")
     k1s = sweep_options.parse_list("--k1", args.k1, float, "1,2,3,4")
     grid = gain_grid(k0s, k1s)
-    spec, _ = sweep_options.resolved(spec, args, ("ecbf",))
+    spec, _ = sweep_options.resolved(spec, args, (ECBF,))
     specs = [(gains, with_ecbf_gains(spec, gains, args.set_name, args.count)) for gains in grid]
     execution = Execution(args.in_process, args.address, args.workers, progress=not args.no_progress)
 
@@ -61,7 +65,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         for gains, spec_k in specs:
             label = f"K=[{gains[0]:g}, {gains[1]:g}]"
-            results, _, workers = execute(spec_k, {}, ("ecbf",), execution, description=label)
+            results, _, workers = execute(spec_k, {}, (ECBF,), execution, description=label)
             records = [r["record"] for r in sorted(results, key=lambda r: r["index"])]
             rows.append(gain_row(gains, summarise(records), outcome_letters([r["outcome"] for r in records])))
     finally:

@@ -14,7 +14,7 @@ from orncbf.evaluation.methods import parse_label, run_labels, split_method
 from orncbf.evaluation.sdf_filters import observed_sdf
 from orncbf.evaluation.sdf_mpc import SDFMPC, MPCSettings, PlannerError
 from orncbf.sim import HeadingController, Scenario, Sensor, World, simulate
-from schemas.evaluation import FILTERS, EvaluationSpecError, parse_evaluation_spec
+from schemas.evaluation import EvaluationSpecError, parse_evaluation_spec
 
 DUBINS = DubinsCar()  # 1 m/s, |ω| ≤ 0.5 rad/s: turning radius 2 m
 SENSOR = Sensor((30, 30), 0.2)
@@ -152,13 +152,13 @@ def test_method_names_labels_and_validation():
     assert labels == ("orn+sdf_mpc@N5", "orn+sdf_mpc@N10", "none", "dcbf_mpc@N5", "dcbf_mpc@N10")
     assert run_labels(labels, [5, 10]) == labels  # idempotent
     assert parse_label("orn+sdf_mpc@N10") == ("orn+sdf_mpc", 10) and parse_label("none") == ("none", None)
-    validate_filters(["sdf_mpc", "dcbf_mpc"], DUBINS, {}, FILTERS)
+    validate_filters(["sdf_mpc", "dcbf_mpc"], DUBINS, {})
     with pytest.raises(EvaluationError, match="plans for dubins_car"):
-        validate_filters(["sdf_mpc"], DoubleIntegrator2D(), {}, FILTERS)
+        validate_filters(["sdf_mpc"], DoubleIntegrator2D(), {})
     with pytest.raises(EvaluationError, match="checkpoint of variant 'orn'"):
-        validate_filters(["orn+sdf_mpc"], DUBINS, {}, FILTERS)
+        validate_filters(["orn+sdf_mpc"], DUBINS, {})
     with pytest.raises(EvaluationError, match="'ndf_mpc' is not a filter"):
-        validate_filters(["ndf_mpc"], DUBINS, {}, FILTERS)
+        validate_filters(["ndf_mpc"], DUBINS, {})
     base = {"dynamics": {"name": "dubins_car"}, "sets": [{"name": "a", "count": 1}]}
     assert parse_evaluation_spec({**base, "mpc": {"horizons": [5, 20]}}).mpc.horizons == (5, 20)
     for horizons in ([0], [5, 5], []):
