@@ -43,9 +43,9 @@ def margins_from(text: str) -> list[float]:
 def run(args: argparse.Namespace) -> int:
     from orncbf.checkpoint import read_manifest
     from orncbf.evaluation.figures import plot_margin_sweep
+    from orncbf.evaluation.filters import LEARNED
     from orncbf.evaluation.margin_choice import choose_margin
     from orncbf.evaluation.methods import split_method
-    from orncbf.evaluation.runner import LEARNED
     from pipelines.evaluation import cli
     from schemas.margin import margin_delta
 
