@@ -19,19 +19,6 @@ from schemas.dynamics import DynamicsSpec, with_default_robot
 from schemas.solver import SolverSpec
 
 DEFAULT_ROBOT = "double_integrator_2d"  # the paper's quadcopter experiment
-FILTERS: tuple[str, ...] = (
-    "orn",
-    "on",
-    "ecbf",
-    "sdf_cbf",
-    "oracle",
-    "none",
-    # the MPC planners alone and the learned filters over SDF-MPC (orncbf.evaluation.methods)
-    "sdf_mpc",
-    "dcbf_mpc",
-    "orn+sdf_mpc",
-    "on+sdf_mpc",
-)
 
 
 class EvaluationSpecError(SpecError):
@@ -250,9 +237,13 @@ class EvaluationSpec(StrictModel):
     @field_validator("filters")
     @classmethod
     def _known_filters(cls, filters: tuple[str, ...]) -> tuple[str, ...]:
-        unknown = [f for f in filters if f not in FILTERS]
+        # The accepted names are the library's registry of methods, which builds them; imported
+        # here, when a spec names its filters, so that the other schemas never load the library.
+        from orncbf.evaluation.filters import METHOD_NAMES
+
+        unknown = [f for f in filters if f not in METHOD_NAMES]
         if unknown or len(set(filters)) != len(filters):
-            raise ValueError(f"filters {list(filters)}: each must appear once and be one of {list(FILTERS)}")
+            raise ValueError(f"filters {list(filters)}: each must appear once and be one of {list(METHOD_NAMES)}")
         return filters
 
     @model_validator(mode="after")

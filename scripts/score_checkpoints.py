@@ -21,7 +21,7 @@ import torch
 
 from orncbf.checkpoints.load import load_checkpoint
 from orncbf.checkpoints.read import read_manifest
-from orncbf.metrics import NEAR_ZERO
+from orncbf.fit_metrics import NEAR_ZERO
 from orncbf.store import DatasetReader
 from orncbf.training.batches import BatchSource, prefetch
 from orncbf.training.calibration import fit_margin

@@ -35,8 +35,7 @@ ROBOT_THIRD_PARTY = {"numpy", "httpx"}  # httpx: orncbf.client alone (`orncbf[cl
 # (importing module, imported module) -> why it is still here
 KNOWN_UPWARD = {
     ("orncbf.training.calibration", "schemas.margin"): "part A: the margin record of the checkpoint manifest",
-    ("orncbf.evaluation.runner", "schemas.margin"): "part A: the runner reads the manifest's margin",
-    ("orncbf.evaluation.runner", "schemas.evaluation"): "part D: the filter names (the filter registry)",
+    ("orncbf.evaluation.learned", "schemas.margin"): "part A: a server's /v1/model margin, read as the manifest's",
 }
 KNOWN_CYCLE_EDGES = {
     ("orncbf.checkpoint_fetch", "orncbf.registry"): "part A: checkpoint code into orncbf/checkpoints/, no cycle",
