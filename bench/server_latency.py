@@ -133,10 +133,10 @@ def main() -> None:
     import torch
 
     from orncbf.checkpoints.load import load_checkpoint
-    from orncbf.checkpoints.untrained import write_untrained_checkpoint
     from services.model_server.metrics import Metrics
     from services.model_server.service import ModelService
     from services.model_server.settings import ServerSettings
+    from tests.orncbf.untrained_checkpoints import write_untrained_checkpoint
 
     torch.set_num_threads(args.torch_threads)
     rng = np.random.default_rng(0)

@@ -70,7 +70,7 @@ def main() -> None:
         parser.error(f"--seconds must be in (0, 40], got {args.seconds}")
     import httpx
 
-    from orncbf.checkpoints.untrained import write_untrained_checkpoint
+    from tests.orncbf.untrained_checkpoints import write_untrained_checkpoint
 
     with tempfile.TemporaryDirectory() as scratch:
         checkpoint = write_untrained_checkpoint(Path(scratch) / "dubins-100")

@@ -12,8 +12,10 @@ the torch-free parts, `records` and `source`, stay torch-free):
 - `trust`: pins, the transport, the registry's record of a checkpoint;
 - `cache`: the private directory remote checkpoints are downloaded to;
 - `registry`, `publish`: `index.json` and references to its entries, and publishing into it;
-- `fetch`: a verified local copy of a checkpoint from a path, a URL or a registry reference;
-- `untrained`: a randomly initialised checkpoint for tests and benchmarks.
+- `fetch`: a verified local copy of a checkpoint from a path, a URL or a registry reference.
+
+A randomly initialised checkpoint for tests and benchmarks is test code:
+`tests/orncbf/untrained_checkpoints.py`.
 
 Imports point one way: format ← records ← manifest ← read ← write, load; source ← registry
 ← fetch; trust ← registry, fetch; registry ← publish.

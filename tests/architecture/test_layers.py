@@ -37,9 +37,7 @@ KNOWN_UPWARD = {
     ("orncbf.training.calibration", "schemas.margin"): "part A: the margin record of the checkpoint manifest",
     ("orncbf.evaluation.learned", "schemas.margin"): "part A: a server's /v1/model margin, read as the manifest's",
 }
-KNOWN_CYCLE_EDGES = {
-    ("orncbf.checkpoint_fetch", "orncbf.registry"): "part A: checkpoint code into orncbf/checkpoints/, no cycle",
-}
+KNOWN_CYCLE_EDGES: dict[tuple[str, str], str] = {}
 
 
 def layer_of(module: str) -> str:

@@ -5,8 +5,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from orncbf.checkpoints.untrained import untrained_geometry, write_untrained_checkpoint
 from orncbf.model import HyperNetworkConfig
+from tests.orncbf.untrained_checkpoints import untrained_geometry, write_untrained_checkpoint
 
 SMALL_HYPER = HyperNetworkConfig(channels=(4, 8), pooled_size=2, latent_dim=16)
 

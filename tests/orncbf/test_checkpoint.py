@@ -16,11 +16,11 @@ from orncbf.checkpoints.manifest import TrainingRecord
 from orncbf.checkpoints.read import read_manifest
 from orncbf.checkpoints.records import DatasetRecord
 from orncbf.checkpoints.training_state import TrainingState
-from orncbf.checkpoints.untrained import untrained_geometry
 from orncbf.checkpoints.write import write_checkpoint
 from orncbf.dynamics import DubinsCar
 from orncbf.grid import StateGrid
 from orncbf.model import CBFModel, HyperNetworkConfig, MainNetworkSpec, ModelConfig
+from tests.orncbf.untrained_checkpoints import untrained_geometry
 
 GRID = StateGrid.for_costmap(DubinsCar(), (12, 12, 8), 0.1)
 SMALL = HyperNetworkConfig(channels=(4, 8), pooled_size=2, latent_dim=16)
@@ -194,7 +194,7 @@ def test_a_crash_between_the_renames_leaves_the_previous_checkpoint_readable(tmp
 
 def test_a_manifest_naming_files_outside_the_checkpoint_is_refused_before_reading(tmp_path):
     from orncbf.checkpoints.manifest import manifest_sha256
-    from orncbf.checkpoints.untrained import write_untrained_checkpoint
+    from tests.orncbf.untrained_checkpoints import write_untrained_checkpoint
 
     directory = write_untrained_checkpoint(tmp_path / "ckpt", hidden=(8,))
     secret = tmp_path / "secret.txt"

@@ -19,9 +19,9 @@ from orncbf.checkpoints.load import load_checkpoint
 from orncbf.checkpoints.publish import publish
 from orncbf.checkpoints.read import read_manifest
 from orncbf.checkpoints.registry import RegistryError, resolve_checkpoint_uri
-from orncbf.checkpoints.untrained import write_untrained_checkpoint
 from orncbf.checkpoints.write import write_checkpoint
 from orncbf_cli.main import main
+from tests.orncbf.untrained_checkpoints import write_untrained_checkpoint
 
 
 def checkpoint_id(directory):

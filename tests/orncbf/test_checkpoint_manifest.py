@@ -18,11 +18,11 @@ from orncbf.checkpoints.load import load_checkpoint
 from orncbf.checkpoints.manifest import CheckpointManifest, manifest_sha256, parse_manifest
 from orncbf.checkpoints.read import read_manifest
 from orncbf.checkpoints.records import ManifestError
-from orncbf.checkpoints.untrained import untrained_geometry, write_untrained_checkpoint
 from orncbf.checkpoints.weights import tensor_bytes
 from orncbf.checkpoints.write import update_manifest
 from orncbf.model import CBFModel, HyperNetworkConfig, ModelConfig
 from schemas.margin import MarginSamples, SafetyMargin
+from tests.orncbf.untrained_checkpoints import untrained_geometry, write_untrained_checkpoint
 
 REPO = Path(__file__).resolve().parents[2]
 PACKAGE = REPO / "orncbf" / "checkpoints"

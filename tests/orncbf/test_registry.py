@@ -16,8 +16,8 @@ from orncbf.checkpoints.publish import publish
 from orncbf.checkpoints.read import read_manifest
 from orncbf.checkpoints.records import DatasetRecord
 from orncbf.checkpoints.registry import INDEX, RegistryError, read_index, resolve_checkpoint_uri
-from orncbf.checkpoints.untrained import write_untrained_checkpoint
 from orncbf.checkpoints.write import write_checkpoint
+from tests.orncbf.untrained_checkpoints import write_untrained_checkpoint
 
 
 @pytest.fixture

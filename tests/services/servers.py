@@ -11,8 +11,8 @@ from pathlib import Path
 
 import httpx
 
-from orncbf.checkpoints.untrained import untrained_geometry, write_untrained_checkpoint
 from orncbf.model import HyperNetworkConfig
+from tests.orncbf.untrained_checkpoints import untrained_geometry, write_untrained_checkpoint
 
 REPOSITORY = Path(__file__).resolve().parents[2]
 # Small enough for quick tests, the same code path as the paper's 100×100 grids.

@@ -4,6 +4,8 @@ Its manifest has the same dynamics, grid, observation and SDF records a trained 
 has (`DatasetGeometry.record`), so everything downstream of training (the model
 server, the client, the runtime) can be built, tested and benchmarked before a model
 is trained. Its h is meaningless as a safety certificate; `manifest.untrained` says so.
+It lives under tests/ (the benches import it from here): the library's checkpoint code does
+not depend on the trainer's `DatasetGeometry`.
 """
 
 from __future__ import annotations
