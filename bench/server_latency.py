@@ -132,11 +132,11 @@ def main() -> None:
     import httpx
     import torch
 
-    from orncbf.checkpoint import load_checkpoint
-    from orncbf.untrained import write_untrained_checkpoint
+    from orncbf.checkpoints.load import load_checkpoint
     from services.model_server.metrics import Metrics
     from services.model_server.service import ModelService
     from services.model_server.settings import ServerSettings
+    from tests.orncbf.untrained_checkpoints import write_untrained_checkpoint
 
     torch.set_num_threads(args.torch_threads)
     rng = np.random.default_rng(0)
@@ -179,7 +179,7 @@ def main() -> None:
             "ORNCBF_INFERENCE_THREADS": str(args.inference_threads),
         }
         server = subprocess.Popen(
-            [sys.executable, "-m", "orncbf.cli.main", "serve", "--checkpoint", str(checkpoint), "--port", str(port),
+            [sys.executable, "-m", "orncbf_cli", "serve", "--checkpoint", str(checkpoint), "--port", str(port),
              "--log-level", "warning"],
             cwd=REPOSITORY, env=env, stderr=subprocess.PIPE, text=True,
         )  # fmt: skip

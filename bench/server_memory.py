@@ -70,13 +70,13 @@ def main() -> None:
         parser.error(f"--seconds must be in (0, 40], got {args.seconds}")
     import httpx
 
-    from orncbf.untrained import write_untrained_checkpoint
+    from tests.orncbf.untrained_checkpoints import write_untrained_checkpoint
 
     with tempfile.TemporaryDirectory() as scratch:
         checkpoint = write_untrained_checkpoint(Path(scratch) / "dubins-100")
         port = 18000 + os.getpid() % 1000
         env = {**os.environ, "ORNCBF_TORCH_THREADS": "1", "ORNCBF_INFERENCE_THREADS": "2"}
-        command = [sys.executable, "-m", "orncbf.cli.main", "serve", "--checkpoint", str(checkpoint)]
+        command = [sys.executable, "-m", "orncbf_cli", "serve", "--checkpoint", str(checkpoint)]
         server = subprocess.Popen(
             [*command, "--host", "127.0.0.1", "--port", str(port), "--log-level", "warning"], cwd=REPOSITORY, env=env
         )

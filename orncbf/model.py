@@ -47,8 +47,8 @@ from torch import nn
 
 from orncbf.grid import StateGrid, central_patch_slices
 from orncbf.interpolation_torch import bilinear
+from orncbf.runtime import payload_format
 
-PAYLOAD_FORMAT = "orncbf.main_network/v1"
 # Emitted biases are small next to the weights (a small phase shift per unit): their
 # std is this fraction of the layer's SIREN weight std.
 BIAS_TO_WEIGHT_STD = 0.1
@@ -259,29 +259,6 @@ def main_network(features: torch.Tensor, params: dict[str, torch.Tensor]) -> tor
     return a.squeeze(-1)  # (B, N)
 
 
-class MainNetwork(nn.Module):
-    """The same MLP as a plain module (SIREN init); `params=` overrides its parameters."""
-
-    def __init__(self, spec: MainNetworkSpec) -> None:
-        super().__init__()
-        self.spec = spec
-        self.layers = nn.ModuleList(nn.Linear(fan_in, fan_out) for fan_in, fan_out in spec.layer_sizes)
-        with torch.no_grad():
-            for name, parameter in self.named_parameters():
-                bound = math.sqrt(3 * spec.target_variance(name))  # U(±b) has variance b²/3
-                parameter.uniform_(-bound, bound)
-
-    def forward(self, features: torch.Tensor, params: dict[str, torch.Tensor] | None = None) -> torch.Tensor:
-        """features (N, F) -> z (N,), with this module's parameters or `params` (unbatched)."""
-        params = dict(self.named_parameters()) if params is None else params
-        a = features
-        for k in range(len(self.layers)):
-            a = F.linear(a, params[f"layers.{k}.weight"], params[f"layers.{k}.bias"])
-            if k < len(self.layers) - 1:
-                a = torch.sin(a)
-        return a.squeeze(-1)
-
-
 # --- hypernetwork --------------------------------------------------------------------
 
 
@@ -404,13 +381,13 @@ class CBFModel(nn.Module):
             for k in range(len(spec.layer_sizes))
         ]
         return {
-            "format": PAYLOAD_FORMAT,
+            "format": payload_format.FORMAT,
             "variant": self.config.variant,
             "state_names": state_names,
             "input": {"offset": list(spec.offset), "scale": list(spec.scale), "periodic": list(spec.periodic)},
             "layers": layers,
-            "activation": "sine",
-            "output": "softplus" if self.config.variant == "orn" else "linear",
+            "activation": payload_format.ACTIVATION,
+            "output": payload_format.OUTPUT_OF_VARIANT[self.config.variant],
             "sdf": {
                 "values": sdf.tolist(),
                 "resolution": float(resolution),

@@ -11,43 +11,24 @@ spec's sensor (which defaults to the first checkpoint's observation).
 
 from __future__ import annotations
 
-import importlib.util
 import math
-import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from orncbf.dynamics import ControlAffineDynamics, DoubleIntegrator2D, DubinsCar, make_dynamics
-from orncbf.evaluation.methods import build_planner, parse_label, run_labels, split_method
+from orncbf.dynamics import ControlAffineDynamics, DubinsCar, make_dynamics
+from orncbf.evaluation.filters import FILTERS, LEARNED, METHODS, EvaluationError, FilterInputs, validate_filters
+from orncbf.evaluation.learned import LearnedModel, LearnedSource
+from orncbf.evaluation.methods import build_planner, parse_label, run_labels
 from orncbf.evaluation.metrics import run_record
 from orncbf.evaluation.scenarios import build_scenario
-from orncbf.evaluation.sdf_filters import DubinsSDFCBF, ExponentialCBF, NoFilter
 from orncbf.sim import Filter, Sensor, StallRule, nominal_controller, simulate
-from orncbf.solver_settings import SolverSettings
 
 if TYPE_CHECKING:
     from orncbf.evaluation.sdf_mpc import SDFMPC
     from schemas.evaluation import EvaluationSpec
-
-LEARNED = ("orn", "on")
-TOKEN_VARIABLE = "ORNCBF_AUTH_TOKEN"  # the model server's bearer token, as `orncbf serve` reads it
-DEFAULT_ORACLE_NODES = {DubinsCar.name: (18,), DoubleIntegrator2D.name: (11, 11)}
-
-
-class EvaluationError(ValueError):
-    """Filters, checkpoints and spec that do not fit together."""
-
-
-@dataclass(frozen=True)
-class LearnedSource:
-    """Where a learned filter's payloads come from: a checkpoint directory loaded in this
-    process, or the base URL of a model server serving one (`server=True`)."""
-
-    uri: str
-    server: bool = False
 
 
 @dataclass
@@ -57,51 +38,16 @@ class _Plugin:
     planner: SDFMPC | None = None  # the nominal controller, where it is an MPC planner
 
 
-def source_manifest(source: LearnedSource) -> dict[str, Any]:
-    """What the evaluation needs to know of a learned model: variant, dynamics, observation (and grid).
-
-    A checkpoint's verified manifest (no tensors are loaded), or the server's /v1/model.
-    """
+def describe_source(source: LearnedSource) -> LearnedModel:
+    """The learned model behind `source`: its checkpoint's manifest, or the server's /v1/model."""
     if source.server:
         from orncbf.client import ModelClient
 
-        with ModelClient(source.uri, token=os.environ.get(TOKEN_VARIABLE)) as client:
-            info = client.model_info()
-        dynamics = {"name": info["dynamics"]["name"], "parameters": info["dynamics"]["parameters"]}
-        return {
-            "variant": info["variant"],
-            "dynamics": dynamics,
-            "observation": info["observation"],
-            "margin": info.get("margin"),  # the δ the server applies (None: 0)
-        }
-    from orncbf.checkpoint import read_manifest
+        with ModelClient(source.uri, token=source.token) as client:
+            return LearnedModel.from_model_info(client.model_info())
+    from orncbf.checkpoints.read import read_manifest
 
-    return read_manifest(source.uri)[1]
-
-
-def validate_filters(
-    filters: Sequence[str], dynamics: ControlAffineDynamics, learned: Mapping[str, Any], accepted: Sequence[str]
-) -> None:
-    """Every filter known, fitting the robot, and every learned filter given a checkpoint."""
-    problems = []
-    for name in filters:
-        if name not in accepted:
-            problems.append(f"{name!r} is not a filter (accepted: {', '.join(accepted)})")
-        elif split_method(name)[0] in LEARNED and split_method(name)[0] not in learned:
-            variant = split_method(name)[0]
-            problems.append(f"{name!r} needs a checkpoint of variant {variant!r} (--checkpoint PATH)")
-        elif split_method(name)[1] is not None and not isinstance(dynamics, DubinsCar):
-            problems.append(f"{name!r} plans for dubins_car (the paper's ground robot); {dynamics.name} has no MPC")
-        elif split_method(name)[1] is not None and importlib.util.find_spec("casadi") is None:
-            problems.append(f"{name!r} needs CasADi: pip install 'orncbf[mpc]'")
-        elif name == "ecbf" and not isinstance(dynamics, DoubleIntegrator2D):
-            problems.append(f"'ecbf' is the double integrator's ECBF; {dynamics.name} uses 'sdf_cbf'")
-        elif name == "sdf_cbf" and not isinstance(dynamics, DubinsCar):
-            problems.append(f"'sdf_cbf' is the Dubins car's SDF-CBF; {dynamics.name} uses 'ecbf'")
-    if len(set(filters)) != len(filters):
-        problems.append(f"filters {list(filters)} name a filter twice")
-    if problems:
-        raise EvaluationError("filters: " + "; ".join(problems))
+    return LearnedModel.from_manifest(read_manifest(source.uri)[1])
 
 
 class Evaluation:
@@ -110,18 +56,16 @@ class Evaluation:
     def __init__(
         self, spec: EvaluationSpec, learned: Mapping[str, LearnedSource], filters: Sequence[str] | None = None
     ) -> None:
-        from schemas.evaluation import FILTERS
-
         self.spec = spec
         self.dynamics = make_dynamics(spec.dynamics.name, dict(spec.dynamics.parameters))
         methods = tuple(filters or spec.filters)
-        validate_filters(methods, self.dynamics, learned, FILTERS)
+        validate_filters(methods, self.dynamics, learned)
         self.filter_names = run_labels(methods, spec.mpc.horizons)  # a method with a planner once per horizon
-        self.manifests = {name: source_manifest(learned[name]) for name in LEARNED if name in learned}
-        for name, manifest in self.manifests.items():
-            _check_checkpoint(name, manifest, self.dynamics)
+        self.models = {name: describe_source(learned[name]) for name in LEARNED if name in learned}
+        for name, model in self.models.items():
+            _check_checkpoint(name, model, self.dynamics)
         for name in self.filter_names:
-            sensor_for(spec, name, self.manifests)  # every sensor resolves before anything is built
+            sensor_for(spec, name, self.models)  # every sensor resolves before anything is built
         self.sets = {s.name: s for s in spec.sets}
         self.nominal = nominal_controller(
             self.dynamics, spec.control.lqr_q, spec.control.lqr_r, spec.control.heading_gain
@@ -132,52 +76,17 @@ class Evaluation:
     # --- building ---------------------------------------------------------------------
 
     def _plugin(self, name: str, learned: Mapping[str, LearnedSource]) -> _Plugin:
-        method, horizon = parse_label(name)
-        filter_name, planner = split_method(method)
-        if planner is not None:  # `filter+planner@N<horizon>`: the filter over the planner's u_ref
-            plugin = self._plugin(filter_name, learned)
+        method_name, horizon = parse_label(name)
+        method = METHODS[method_name]
+        sensor = sensor_for(self.spec, name, self.models)
+        kind = FILTERS[method.filter]
+        inputs = FilterInputs(kind.name, self.spec, self.dynamics, sensor, self.models, learned.get(kind.name))
+        plugin = _Plugin(kind.build(inputs), sensor)
+        if method.planner is not None:  # `filter+planner@N<horizon>`: the filter over the planner's u_ref
             assert isinstance(self.dynamics, DubinsCar) and horizon is not None
             control_rate = self.spec.control.rate_hz
-            plugin.planner = build_planner(planner, self.dynamics, plugin.sensor, self.spec.mpc, horizon, control_rate)
-            return plugin
-        alpha = self.spec.control.alpha
-        sensor = sensor_for(self.spec, name, self.manifests)
-        if name in LEARNED:
-            margin = learned_margin(self.spec, self.manifests[name])
-            return _Plugin(learned_filter(name, self.dynamics, learned[name], alpha, margin), sensor)
-        if name == "none":
-            return _Plugin(NoFilter(self.dynamics), sensor)
-        if name == "ecbf":
-            assert isinstance(self.dynamics, DoubleIntegrator2D)
-            return _Plugin(ExponentialCBF(self.dynamics, self.spec.control.ecbf_gains), sensor)
-        if name == "sdf_cbf":
-            assert isinstance(self.dynamics, DubinsCar)
-            return _Plugin(DubinsSDFCBF(self.dynamics, alpha), sensor)
-        assert name == "oracle"
-        from orncbf.evaluation.oracle import OracleCBF
-
-        options = self.spec.oracle
-        nodes = options.nodes or self._checkpoint_nodes() or DEFAULT_ORACLE_NODES.get(self.dynamics.name)
-        if nodes is None or len(nodes) != self.dynamics.state_dim - 2:
-            raise EvaluationError(
-                f"oracle.nodes = {nodes} must give {self.dynamics.state_dim - 2} node counts for the "
-                f"non-positional states {list(self.dynamics.state_names[2:])}"
-            )
-        settings = SolverSettings(
-            accuracy=options.accuracy,
-            tolerance=options.tolerance,
-            window=options.window,
-            max_time=options.max_time,
-            patch=options.patch,
-        )
-        oracle = OracleCBF(self.dynamics, sensor.cells, sensor.resolution, nodes, settings, alpha)
-        return _Plugin(oracle, sensor)
-
-    def _checkpoint_nodes(self) -> tuple[int, ...] | None:
-        for manifest in self.manifests.values():
-            if "grid" in manifest:
-                return tuple(int(n) for n in manifest["grid"]["patch_shape"][2:])
-        return None
+            plugin.planner = build_planner(method.planner, self.dynamics, sensor, self.spec.mpc, horizon, control_rate)
+        return plugin
 
     # --- running ----------------------------------------------------------------------
 
@@ -229,26 +138,27 @@ class Evaluation:
         return result
 
 
-def sensor_for(spec: EvaluationSpec, filter_name: str, manifests: Mapping[str, Mapping[str, Any]]) -> Sensor:
+def sensor_for(spec: EvaluationSpec, filter_name: str, models: Mapping[str, LearnedModel]) -> Sensor:
     """The sensor a filter observes with: a learned filter's checkpoint observation; for the
     others the spec's cells and resolution, else the first checkpoint's (given even when its
     filter does not run, so an oracle-only run sees what the learned ones saw)."""
     options = spec.sensor
-    learned = split_method(parse_label(filter_name)[0])[0]  # `orn+sdf_mpc@N10` observes as `orn` does
+    learned = METHODS[parse_label(filter_name)[0]].filter  # `orn+sdf_mpc@N10` observes as `orn` does
     if learned in LEARNED:
-        observation = manifests[learned]["observation"]
+        cells, resolution = models[learned].observation.shape, models[learned].observation.resolution
     elif options.cells is not None and options.resolution is not None:
-        observation = {"shape": [options.cells, options.cells], "resolution": options.resolution}
-    elif manifests:
-        observation = next(iter(manifests.values()))["observation"]
+        cells, resolution = (options.cells, options.cells), options.resolution
+    elif models:
+        observation = next(iter(models.values())).observation
+        cells, resolution = observation.shape, observation.resolution
     else:
         raise EvaluationError(
             f"filter {filter_name!r} needs the observation size: set sensor.cells and sensor.resolution in the "
             "spec, or give a checkpoint (--checkpoint), whose observation it then uses"
         )
     return Sensor(
-        cells=(int(observation["shape"][0]), int(observation["shape"][1])),
-        resolution=float(observation["resolution"]),
+        cells=(int(cells[0]), int(cells[1])),
+        resolution=float(resolution),
         inflation=spec.robot_radius if options.inflation is None else options.inflation,
         fov_deg=options.fov_deg,
         range_m=math.inf if options.range_m is None else options.range_m,
@@ -256,38 +166,12 @@ def sensor_for(spec: EvaluationSpec, filter_name: str, manifests: Mapping[str, M
     )
 
 
-def learned_margin(spec: EvaluationSpec, manifest: Mapping[str, Any]) -> float:
-    """The δ a learned filter subtracts from h: the spec's `margin` (`orncbf evaluate --margin`)
-    where set, else the checkpoint's calibrated one (0 where it has none)."""
-    from schemas.margin import margin_delta
-
-    return spec.margin if spec.margin is not None else margin_delta(manifest)
-
-
-def learned_filter(
-    name: str, dynamics: ControlAffineDynamics, source: LearnedSource, alpha: float, margin: float = 0.0
-) -> Filter:
-    """An ORN-/ON-CBF filter whose payloads come from the checkpoint in-process or from the server,
-    with h − `margin` (the server's δ is replaced by it)."""
-    from orncbf.evaluation.learned import LearnedCBF, ModelPayloads
-
-    if source.server:
-        from orncbf.evaluation.remote import ServerPayloads
-
-        payloads = ServerPayloads(source.uri, os.environ.get(TOKEN_VARIABLE), margin)
-        return LearnedCBF(name, dynamics, payloads, alpha)
-    from orncbf.checkpoint import load_checkpoint
-
-    return LearnedCBF(name, dynamics, ModelPayloads(load_checkpoint(source.uri).model, margin), alpha)
-
-
-def _check_checkpoint(name: str, manifest: Mapping[str, Any], dynamics: ControlAffineDynamics) -> None:
-    variant = manifest.get("variant")
-    if variant != name:
-        raise EvaluationError(f"the checkpoint given for {name!r} is of variant {variant!r}")
-    stored = manifest.get("dynamics", {})
-    if stored.get("name") != dynamics.name or stored.get("parameters") != dynamics.parameters():
+def _check_checkpoint(name: str, model: LearnedModel, dynamics: ControlAffineDynamics) -> None:
+    if model.variant != name:
+        raise EvaluationError(f"the checkpoint given for {name!r} is of variant {model.variant!r}")
+    stored = model.dynamics
+    if stored.name != dynamics.name or dict(stored.parameters) != dynamics.parameters():
         raise EvaluationError(
-            f"the {name!r} checkpoint was trained for {stored.get('name')} {stored.get('parameters')}, "
+            f"the {name!r} checkpoint was trained for {stored.name} {dict(stored.parameters)}, "
             f"the spec simulates {dynamics.name} {dynamics.parameters()}"
         )

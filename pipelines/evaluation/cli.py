@@ -8,15 +8,20 @@ Every argument, the spec and the filter list are checked before Ray starts.
 from __future__ import annotations
 
 import argparse
-import json
 import math
+import os
 from pathlib import Path
 from typing import Any
 
-from schemas.evaluation import FILTERS, EvaluationSpec, parse_evaluation_spec
+from schemas.base import read_spec_file
+from schemas.evaluation import EvaluationSpec, EvaluationSpecError, parse_evaluation_spec
+
+TOKEN_VARIABLE = "ORNCBF_AUTH_TOKEN"  # the model server's bearer token, as `orncbf serve` reads it
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from orncbf.evaluation.filters import METHOD_NAMES
+
     parser.add_argument("spec", type=Path, help="evaluation spec (.yaml, .yml or .json), e.g. specs/evaluate/*.yaml")
     parser.add_argument(
         "--checkpoint", action="append", default=[], metavar="URI", help="a checkpoint directory (repeat: orn and on)"
@@ -24,7 +29,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--server", action="append", default=[], metavar="URL", help="a model server serving a learned filter"
     )
-    parser.add_argument("--filters", help=f"comma-separated, from {', '.join(FILTERS)} (default: the spec's)")
+    parser.add_argument("--filters", help=f"comma-separated, from {', '.join(METHOD_NAMES)} (default: the spec's)")
     parser.add_argument("--out", required=True, type=Path, help="output directory")
     parser.add_argument("--count", type=int, help="at most this many scenarios per set (quick runs)")
     parser.add_argument("--oracle-scenarios", type=int, help="scenarios per set for the oracle (overrides the spec)")
@@ -38,18 +43,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def load_spec(path: Path) -> EvaluationSpec:
-    if not path.is_file():
-        raise FileNotFoundError(f"spec {str(path)!r} does not exist")
-    text = path.read_text()
-    if path.suffix in (".yaml", ".yml"):
-        import yaml
-
-        data = yaml.safe_load(text)
-    elif path.suffix == ".json":
-        data = json.loads(text)
-    else:
-        raise ValueError(f"spec {str(path)!r}: expected a .yaml, .yml or .json file")
-    return parse_evaluation_spec(data)
+    return parse_evaluation_spec(read_spec_file(path, EvaluationSpecError), source=str(path))
 
 
 def adjusted(spec: EvaluationSpec, args: argparse.Namespace) -> EvaluationSpec:
@@ -70,37 +64,42 @@ def adjusted(spec: EvaluationSpec, args: argparse.Namespace) -> EvaluationSpec:
 
 
 def learned_sources(args: argparse.Namespace) -> dict[str, Any]:
-    """{variant: LearnedSource} from --checkpoint and --server; one per variant."""
-    from orncbf.evaluation.runner import LearnedSource, source_manifest
+    """{variant: LearnedSource} from --checkpoint and --server (with the token of $ORNCBF_AUTH_TOKEN,
+    where set); one per variant."""
+    from orncbf.evaluation.learned import LearnedSource
+    from orncbf.evaluation.runner import describe_source
 
     sources: dict[str, Any] = {}
-    given = [(uri, False) for uri in args.checkpoint] + [(url, True) for url in args.server]
-    for uri, server in given:
-        source = LearnedSource(uri, server)
-        variant = source_manifest(source).get("variant")
+    token = os.environ.get(TOKEN_VARIABLE)
+    given = [LearnedSource(uri) for uri in args.checkpoint]
+    given += [LearnedSource(url, server=True, token=token) for url in args.server]
+    for source in given:
+        variant = describe_source(source).variant
         if variant in sources:
-            raise ValueError(f"two learned models of variant {variant!r} ({sources[variant].uri} and {uri}); give one")
+            first = sources[variant].uri
+            raise ValueError(f"two learned models of variant {variant!r} ({first} and {source.uri}); give one")
         sources[str(variant)] = source
     return sources
 
 
 def run(args: argparse.Namespace) -> int:
     from orncbf.dynamics import make_dynamics
-    from orncbf.evaluation import validate_filters
-    from orncbf.evaluation.runner import learned_margin, sensor_for, source_manifest
+    from orncbf.evaluation.filters import METHOD_NAMES, validate_filters
+    from orncbf.evaluation.learned import learned_margin
+    from orncbf.evaluation.runner import describe_source, sensor_for
 
     spec = adjusted(load_spec(args.spec), args)
     filters = tuple(f.strip() for f in args.filters.split(",") if f.strip()) if args.filters else spec.filters
     if not filters:
-        raise ValueError(f"--filters {args.filters!r} names no filter; accepted: {', '.join(FILTERS)}")
+        raise ValueError(f"--filters {args.filters!r} names no filter; accepted: {', '.join(METHOD_NAMES)}")
     if args.workers is not None and args.workers < 1:
         raise ValueError(f"--workers must be >= 1, got {args.workers}")
     dynamics = make_dynamics(spec.dynamics.name, dict(spec.dynamics.parameters))
     sources = learned_sources(args)
-    validate_filters(filters, dynamics, sources, FILTERS)
-    manifests = {name: source_manifest(source) for name, source in sources.items()}
+    validate_filters(filters, dynamics, sources)
+    models = {name: describe_source(source) for name, source in sources.items()}
     for name in filters:
-        sensor_for(spec, name, manifests)  # refuse a missing observation size before Ray starts
+        sensor_for(spec, name, models)  # refuse a missing observation size before Ray starts
 
     from pipelines.evaluation.execute import Execution, execute
     from pipelines.evaluation.outputs import write_outputs
@@ -108,7 +107,7 @@ def run(args: argparse.Namespace) -> int:
     execution = Execution(args.in_process, args.address, args.workers, progress=not args.no_progress)
     results, wall, workers = execute(spec, sources, filters, execution)
     plain_sources = {
-        name: {"uri": s.uri, "server": s.server, "margin": learned_margin(spec, manifests[name])}
+        name: {"uri": s.uri, "server": s.server, "margin": learned_margin(spec, models[name])}
         for name, s in sources.items()
     }
     table = write_outputs(args.out, spec, filters, plain_sources, results, wall, workers)

@@ -6,18 +6,17 @@ from pathlib import Path
 import pytest
 import yaml
 
-from orncbf.cli.main import main
-from orncbf.solver_settings import SolverSettings
 from orncbf.store.attributes import spec_hash
+from orncbf_cli.main import main
 from pipelines.datagen.plan import JobPlan
-from pipelines.datagen.validation import SpecError, load_spec, parse_spec
-from schemas.datagen import UNHASHED_FIELDS, JobSpec, SolverSpec
+from pipelines.datagen.validation import load_spec, parse_spec
+from schemas.datagen import UNHASHED_FIELDS, JobSpec, JobSpecError
 
 SPECS = Path(__file__).resolve().parents[2] / "specs"
 
 
 def problems_of(data: dict) -> list[str]:
-    with pytest.raises(SpecError) as caught:
+    with pytest.raises(JobSpecError) as caught:
         parse_spec(data)
     return caught.value.problems
 
@@ -107,16 +106,6 @@ def test_defaults_are_the_paper_presets() -> None:
         assert plan.solves_per_costmap == solves
 
 
-def test_solver_defaults_match_the_library() -> None:
-    library = SolverSettings()
-    assert SolverSpec().model_dump() == {
-        "accuracy": library.accuracy,
-        "tolerance": library.tolerance,
-        "window": library.window,
-        "max_time": library.max_time,
-    }
-
-
 @pytest.mark.parametrize("name", ["dubins_tiny", "double_integrator_tiny"])
 def test_tiny_presets_are_valid(name: str) -> None:
     plan = JobPlan.from_spec(load_spec(SPECS / f"{name}.yaml"))
@@ -146,7 +135,7 @@ def test_unreadable_files_are_spec_errors(tmp_path) -> None:
         (tmp_path / "spec.toml", "a spec is one of"),
         (tmp_path / "missing.yaml", "cannot read"),
     ):
-        with pytest.raises(SpecError, match=message):
+        with pytest.raises(JobSpecError, match=message):
             load_spec(path)
 
 

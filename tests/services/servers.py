@@ -12,7 +12,7 @@ from pathlib import Path
 import httpx
 
 from orncbf.model import HyperNetworkConfig
-from orncbf.untrained import untrained_geometry, write_untrained_checkpoint
+from tests.orncbf.untrained_checkpoints import untrained_geometry, write_untrained_checkpoint
 
 REPOSITORY = Path(__file__).resolve().parents[2]
 # Small enough for quick tests, the same code path as the paper's 100×100 grids.
@@ -34,7 +34,7 @@ def free_port() -> int:
 
 
 def orncbf_command(*args: object) -> list[str]:
-    return [sys.executable, "-m", "orncbf.cli.main", *map(str, args)]
+    return [sys.executable, "-m", "orncbf_cli", *map(str, args)]
 
 
 class ServerProcess:
