@@ -15,6 +15,12 @@ derivative schemes. The result is hj_reachability's scheme, step for step:
 with the HJB-VI postprocessor V ← min(V, F) after each full step, as hj applies its
 value postprocessor. The step Δt is hj's CFL step, constant because α is.
 Tests compare it with `hj.step` on the same problem.
+
+The upwind derivatives p⁻, p⁺ are hj's own scheme called through its grid
+(`upwind="hj_reachability"`), or for WENO3 (the `high` preset) `orncbf.upwind.weno3`,
+the same formulas sliced per axis (`upwind="orncbf"`, several times less CPU per step).
+A coefficient that varies along some axes only (Dubins: θ; double integrator: vx, vy)
+is kept with size 1 along the others, so a step reads θ-long vectors, not grid arrays.
 """
 
 from __future__ import annotations
@@ -28,24 +34,38 @@ import numpy as np
 
 from orncbf.dynamics import ControlAffineDynamics
 from orncbf.grid import StateGrid
+from orncbf.solver_settings import Upwind
+from orncbf.upwind import weno3
 
-Coefficient = Any  # a grid-shaped jax array, a Python float, or None for zero
+Coefficient = Any  # a jax array broadcastable to the grid, a Python float, or None for zero
 
 
 def _compact(array: np.ndarray) -> Coefficient:
-    """None if all zero, a float if constant, else a float32 device array."""
+    """None if all zero, a float if constant, else a float32 device array of size 1 along
+    every axis it does not vary on (it broadcasts against the grid)."""
     if not np.any(array):
         return None
     flat = array.reshape(-1)
     if np.all(flat == flat[0]):
         return float(flat[0])
+    for axis in range(array.ndim):
+        first = np.take(array, [0], axis=axis)
+        if np.all(array == first):
+            array = first
     return jnp.asarray(array, dtype=jnp.float32)
 
 
 class FusedLaxFriedrichs:
     """One backward Euler stage Ĥ(V) and TVD-RK steps of fixed size for one (dynamics, grid)."""
 
-    def __init__(self, dynamics: ControlAffineDynamics, grid: StateGrid, accuracy_settings: Any, cfl: float) -> None:
+    def __init__(
+        self,
+        dynamics: ControlAffineDynamics,
+        grid: StateGrid,
+        accuracy_settings: Any,
+        cfl: float,
+        upwind: Upwind = "orncbf",
+    ) -> None:
         states = grid.states()
         drift = dynamics.f(states)  # (*shape, n)
         jacobian = dynamics.g(states)  # (*shape, n, m)
@@ -61,26 +81,40 @@ class FusedLaxFriedrichs:
         # hj's CFL bound: Δt = CFL / max_x Σ_i α_i(x) / Δx_i (its dissipation is state-only here)
         self.time_step = float(cfl / np.max(np.sum(dissipation / np.asarray(grid.spacings), axis=-1)))
         self.hj_grid = grid.to_hj()
+        self.spacings = grid.spacings
+        self.periodic_dims = grid.periodic_dims
         self.upwind_scheme = accuracy_settings.upwind_scheme
         self.order = _RK_ORDER[accuracy_settings.time_integrator.__name__]
+        # Our sliced kernel exists for WENO3 only; other presets keep hj's schemes.
+        self.sliced_weno3 = upwind == "orncbf" and self.upwind_scheme is _hj_weno3()
+
+    def upwind_derivatives(self, values: jax.Array) -> tuple[list[Any], list[Any]]:
+        """(p⁻_i, p⁺_i) per state dim i, each shaped like `values`."""
+        if self.sliced_weno3:
+            pairs = [
+                weno3(values, i, spacing, i in self.periodic_dims) for i, spacing in enumerate(self.spacings)
+            ]
+            return [left for left, _ in pairs], [right for _, right in pairs]
+        left, right = self.hj_grid.upwind_grad_values(self.upwind_scheme, values)  # (*shape, n) each
+        return [left[..., i] for i in range(values.ndim)], [right[..., i] for i in range(values.ndim)]
 
     def rate(self, values: jax.Array) -> jax.Array:
         """Ĥ at every node: dV/dτ in backward time τ = −t."""
-        left, right = self.hj_grid.upwind_grad_values(self.upwind_scheme, values)  # (*shape, n) each
+        left, right = self.upwind_derivatives(values)
         hamiltonian: Any = 0.0
         diffusion: Any = 0.0
         switching: list[Any] = [0.0] * len(self.lower)
         for i, (drift_i, jacobian_i, alpha_i) in enumerate(
             zip(self.drift, self.jacobian, self.dissipation, strict=True)
         ):
-            gradient_i = (left[..., i] + right[..., i]) / 2
+            gradient_i = (left[i] + right[i]) / 2
             if drift_i is not None:
                 hamiltonian = hamiltonian + gradient_i * drift_i
             for j, g_ij in enumerate(jacobian_i):
                 if g_ij is not None:
                     switching[j] = switching[j] + gradient_i * g_ij
             if alpha_i is not None:
-                diffusion = diffusion + alpha_i * (right[..., i] - left[..., i])
+                diffusion = diffusion + alpha_i * (right[i] - left[i])
         for c_j, lo_j, hi_j in zip(switching, self.lower, self.upper, strict=True):
             lo_term = 0.0 if lo_j is None else lo_j * c_j
             hi_term = 0.0 if hi_j is None else hi_j * c_j
@@ -110,6 +144,12 @@ class FusedLaxFriedrichs:
             return jax.lax.fori_loop(0, steps, lambda _, v: self.step(v, failure), values)
 
         return advance
+
+
+def _hj_weno3() -> Any:
+    from hj_reachability.finite_differences import upwind_first
+
+    return upwind_first.WENO3
 
 
 _RK_ORDER = {

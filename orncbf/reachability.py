@@ -62,7 +62,8 @@ class ReachabilitySolver:
         self.grid = grid
         self.settings = settings
         self.patch_slices = central_patch_slices(grid.shape, settings.patch)
-        integrator = FusedLaxFriedrichs(dynamics, grid, settings.to_hj(), settings.cfl)
+        integrator = FusedLaxFriedrichs(dynamics, grid, settings.to_hj(), settings.cfl, settings.upwind)
+        self.integrator = integrator
         self.time_step = integrator.time_step
         # Windows of whole CFL steps, so every check lands on a step boundary.
         self.steps_per_window = max(1, round(settings.window / self.time_step))

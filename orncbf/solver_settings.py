@@ -7,6 +7,8 @@ from typing import Any, Literal
 
 Accuracy = Literal["low", "medium", "high", "very_high"]
 ACCURACIES: tuple[Accuracy, ...] = ("low", "medium", "high", "very_high")
+Upwind = Literal["orncbf", "hj_reachability"]
+UPWINDS: tuple[Upwind, ...] = ("orncbf", "hj_reachability")
 
 
 @dataclass(frozen=True)
@@ -17,6 +19,9 @@ class SolverSettings:
     tolerance: max |ΔV| (m) over one `window` on the stored patch that counts as converged.
     window: backward time (s) between convergence checks.
     max_time: backward horizon (s) after which a solve stops unconverged.
+    upwind: whose upwind derivatives a step uses: "orncbf" (the `high` preset's WENO3 sliced
+      per axis, `orncbf.upwind`; other presets fall back to hj's) or "hj_reachability"
+      (hj's own, through its grid). Equal to float32 rounding; "orncbf" is several times faster.
     """
 
     accuracy: Accuracy = "high"
@@ -25,10 +30,13 @@ class SolverSettings:
     max_time: float = 20.0
     cfl: float = 0.75
     patch: tuple[int, int] = (16, 16)
+    upwind: Upwind = "orncbf"
 
     def __post_init__(self) -> None:
         if self.accuracy not in ACCURACIES:
             raise ValueError(f"solver.accuracy must be one of {ACCURACIES}, got {self.accuracy!r}")
+        if self.upwind not in UPWINDS:
+            raise ValueError(f"solver.upwind must be one of {UPWINDS}, got {self.upwind!r}")
         for name in ("tolerance", "window", "max_time", "cfl"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"solver.{name} must be > 0, got {getattr(self, name)!r}")

@@ -143,6 +143,8 @@ def test_settings_are_validated():
         SolverSettings(accuracy="ultra")  # type: ignore[arg-type]
     with pytest.raises(ValueError, match="solver.tolerance must be > 0"):
         SolverSettings(tolerance=0)
+    with pytest.raises(ValueError, match="solver.upwind must be one of"):
+        SolverSettings(upwind="weno")  # type: ignore[arg-type]
     car = DubinsCar()
     solver = ReachabilitySolver(car, StateGrid.for_costmap(car, (8, 8, 4), 0.5), SolverSettings(patch=(2, 2)))
     with pytest.raises(ValueError, match="the grid needs \\(8, 8\\)"):
@@ -210,11 +212,14 @@ def test_dubins_error_shrinks_with_the_grid():
     assert errors[1] < 0.5 * errors[0]
 
 
-@pytest.mark.parametrize("accuracy", ["low", "medium", "high", "very_high"])
+@pytest.mark.parametrize(
+    ("accuracy", "upwind"),
+    [("low", "orncbf"), ("medium", "orncbf"), ("high", "orncbf"), ("high", "hj_reachability"), ("very_high", "orncbf")],
+)
 @pytest.mark.parametrize(
     ("dynamics", "shape", "r"), [(DubinsCar(), (12, 12, 8), 0.25), (DoubleIntegrator2D(), (10, 10, 5, 5), 0.4)]
 )
-def test_fused_steps_equal_hj_reachability_step(dynamics, shape, r, accuracy):
+def test_fused_steps_equal_hj_reachability_step(dynamics, shape, r, accuracy, upwind):
     """The fused integrator is hj_reachability's scheme: compare with `hj.step` and a min(V, F) closure."""
     import dataclasses
 
@@ -224,7 +229,9 @@ def test_fused_steps_equal_hj_reachability_step(dynamics, shape, r, accuracy):
     from orncbf.hj_dynamics import HJDynamics
 
     grid = StateGrid.for_costmap(dynamics, shape, r)
-    solver = ReachabilitySolver(dynamics, grid, SolverSettings(accuracy=accuracy, window=0.5, patch=(4, 4)))
+    settings = SolverSettings(accuracy=accuracy, window=0.5, patch=(4, 4), upwind=upwind)
+    solver = ReachabilitySolver(dynamics, grid, settings)
+    assert solver.integrator.sliced_weno3 == (accuracy == "high" and upwind == "orncbf")
     occupancy = wall(shape[0], shape[0] - 3)
     occupancy[2, 1] = True
     failure = jnp.asarray(solver.failure_function(signed_distance(occupancy, r)))

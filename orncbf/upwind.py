@@ -1,0 +1,68 @@
+"""Upwind WENO3 derivatives along one axis of a grid array, written on whole arrays.
+
+hj_reachability's `upwind_first.WENO3` with its boundary conditions, formula for
+formula (third-order WENO, ε = 1e-6 on the smoothness indicators): over the four first
+differences D0…D3 around a node (D1 ends at it, D2 starts there), the candidate slopes
+a0 = (3 D1 − D0)/2, a1 = (D1 + D2)/2, a2 = (3 D2 − D3)/2 are blended as
+left = (a0 w0 + a1 w1)/(w0 + w1) with w = (1/3, 2/3)/(S + ε)² and
+right = (a1 w1 + a2 w2)/(w1 + w2) with w = (2/3, 1/3)/(S + ε)², S the squared second
+differences D1 − D0, D2 − D1, D3 − D2.
+
+hj applies the 1-D scheme through nested vmaps over the other axes and stacks the dims
+into a trailing axis; here each axis is sliced directly and its left/right pair returned
+on its own, so XLA sees a few fused elementwise loops per axis (~2.7× less CPU per Dubins
+step, ~3.6× per double-integrator step on the paper grids, docs/benchmarks.md).
+The result equals hj's to float32 rounding (~1e-7 relative; tests compare them).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import jax.numpy as jnp
+
+WENO_EPS = 1e-6  # hj_reachability.finite_differences.upwind_first.WENO_EPS
+PAD = 2  # WENO3 reads two nodes beyond each end
+
+Array = Any
+
+
+def _along(values: Array, axis: int, start: int, stop: int) -> Array:
+    index = [slice(None)] * values.ndim
+    index[axis] = slice(start, stop)
+    return values[tuple(index)]
+
+
+def pad(values: Array, axis: int, periodic: bool) -> Array:
+    """Two ghost nodes each side: wrapped (periodic) or hj's `extrapolate_away_from_zero`."""
+    n = values.shape[axis]
+    if periodic:
+        return jnp.concatenate([_along(values, axis, n - PAD, n), values, _along(values, axis, 0, PAD)], axis=axis)
+    first, second = _along(values, axis, 0, 1), _along(values, axis, 1, 2)
+    last, before = _along(values, axis, n - 1, n), _along(values, axis, n - 2, n - 1)
+    # The ghost values move away from zero with the end's slope magnitude, as hj's do.
+    low_slope = jnp.sign(first) * jnp.abs(second - first)
+    high_slope = jnp.sign(last) * jnp.abs(last - before)
+    lows = [first + low_slope * k for k in range(PAD, 0, -1)]
+    highs = [last + high_slope * k for k in range(1, PAD + 1)]
+    return jnp.concatenate([*lows, values, *highs], axis=axis)
+
+
+def weno3(values: Array, axis: int, spacing: float, periodic: bool) -> tuple[Array, Array]:
+    """(left, right) derivative approximations along `axis`, each shaped like `values`."""
+    n = values.shape[axis]
+    padded = pad(values, axis, periodic)  # n + 4 along axis
+    slopes = (_along(padded, axis, 1, n + 4) - _along(padded, axis, 0, n + 3)) / spacing  # D, n + 3
+    curvature = _along(slopes, axis, 1, n + 3) - _along(slopes, axis, 0, n + 2)  # n + 2
+    # 1/(S + ε)² once per node, shared by the left and right weights of its neighbours.
+    inverse_smoothness = 1.0 / jnp.square(jnp.square(curvature) + WENO_EPS)
+    r0, r1, r2 = (_along(inverse_smoothness, axis, k, n + k) for k in range(3))
+    d0, d1, d2, d3 = (_along(slopes, axis, k, n + k) for k in range(4))
+    a0 = -0.5 * d0 + 1.5 * d1
+    a1 = 0.5 * d1 + 0.5 * d2
+    a2 = 1.5 * d2 - 0.5 * d3
+    w0, w1 = r0 / 3, 2 * r1 / 3
+    left = (w0 * a0 + w1 * a1) / (w0 + w1)
+    v1, v2 = 2 * r1 / 3, r2 / 3
+    right = (v1 * a1 + v2 * a2) / (v1 + v2)
+    return left, right

@@ -1,0 +1,32 @@
+"""`orncbf.upwind.weno3` is hj_reachability's WENO3 with its boundary conditions, axis by axis."""
+
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from hj_reachability.finite_differences import upwind_first
+
+from orncbf.dynamics import DoubleIntegrator2D, DubinsCar
+from orncbf.grid import StateGrid
+from orncbf.upwind import weno3
+
+
+@pytest.mark.parametrize(
+    ("dynamics", "shape", "resolution"),
+    [(DubinsCar(), (9, 7, 12), 0.25), (DoubleIntegrator2D(), (6, 8, 5, 7), 0.4)],
+)
+@pytest.mark.parametrize("seed", [0, 1])
+def test_weno3_equals_hj_on_every_axis(dynamics, shape, resolution, seed):
+    grid = StateGrid.for_costmap(dynamics, shape, resolution)
+    rng = np.random.default_rng(seed)
+    # Smooth and rough parts, values of both signs at the ends (the ghost nodes move away from zero).
+    states = grid.states()
+    values = np.sin(states @ rng.normal(size=grid.ndim)) + 0.3 * rng.normal(size=shape)
+    values = jnp.asarray(values, dtype=jnp.float32)
+    hj_left, hj_right = grid.to_hj().upwind_grad_values(upwind_first.WENO3, values)
+    for axis in range(grid.ndim):
+        left, right = weno3(values, axis, grid.spacings[axis], axis in grid.periodic_dims)
+        assert left.shape == right.shape == values.shape
+        scale = float(jnp.abs(hj_left[..., axis]).max())
+        np.testing.assert_allclose(np.asarray(left), np.asarray(hj_left[..., axis]), atol=2e-6 * scale)
+        np.testing.assert_allclose(np.asarray(right), np.asarray(hj_right[..., axis]), atol=2e-6 * scale)
+
