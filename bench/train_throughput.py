@@ -11,7 +11,11 @@
    it implies for 20,000 samples (1,250 steps) against the paper's ~18 s on an RTX 3090.
 3. speed-ups: K epochs each of the baseline, a random quarter of the patch points per
    step, a leaner hypernetwork head (latent 64 instead of 256), and with --compile
-   `torch.compile` of the model; s/epoch and validation metrics after the same epochs.
+   `torch.compile` of the model; s/epoch and validation metrics after the same epochs
+   (--candidates picks which).
+5. paper points: the paper's step with every one of the 7,680 points against a random
+   1,920 (`points_per_sample`, a quarter, as in 3.), side by side in one process, steps
+   interleaved so that both see the same load; CPU and wall seconds per step.
 4. featurisation: K epochs with θ ↦ (cos θ, sin θ) and inputs scaled to [−1, 1] against raw
    states.
 
@@ -26,6 +30,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import resource
 import subprocess
 import sys
@@ -225,6 +230,72 @@ def paper_step(repeats: int = 3) -> dict[str, Any]:
 # --- 3 and 4. short runs through the library's fit --------------------------------------------
 
 
+def paper_points(repeats: int, points: tuple[int, ...] = (7680, 1920)) -> dict[str, Any]:
+    """CPU and wall s per paper-size optimizer step for each points-per-sample, interleaved in one process.
+
+    The subset is drawn per step and sample as `BatchSource.load_training` draws it (a random
+    permutation's first N), so the draw is part of the timed step.
+    """
+    from orncbf.dynamics import DubinsCar
+    from orncbf.grid import StateGrid, central_patch_slices
+    from orncbf.losses import make_loss
+    from orncbf.model import CBFModel, MainNetworkSpec, ModelConfig
+    from orncbf.sdf import signed_distance
+
+    torch.set_num_threads(1)
+    grid = StateGrid.for_costmap(DubinsCar(), (100, 100, 30), 0.06)
+    rng = np.random.default_rng(0)
+    occupancy = rng.uniform(size=(16, 100, 100)) < 0.02
+    sdf = torch.tensor(np.stack([signed_distance(o, 0.06) for o in occupancy]))
+    patch_states = torch.tensor(grid.states(central_patch_slices(grid.shape, (16, 16))).reshape(-1, 3))
+    patch_states = patch_states.to(torch.float32)
+    patch_values = torch.randn(16, patch_states.shape[0]) * 0.3  # synthetic targets, one per patch point
+    origin = torch.tensor([-3.0, -3.0])
+    loss = make_loss("rwmse")
+    generator = torch.Generator().manual_seed(0)
+
+    def make_step(count: int) -> Any:
+        torch.manual_seed(0)
+        model = CBFModel(ModelConfig("orn", MainNetworkSpec.for_state_grid(grid)))
+        optimizer = torch.optim.Adam(model.parameters(), lr=1e-4)
+
+        def step() -> None:
+            if count >= patch_states.shape[0]:
+                states, target = patch_states.expand(16, -1, -1), patch_values
+            else:
+                index = torch.rand((16, patch_states.shape[0]), generator=generator).argsort(dim=1)[:, :count]
+                states, target = patch_states[index], patch_values.gather(1, index)
+            value = loss(model(sdf, states, origin, 0.06), target)
+            optimizer.zero_grad(set_to_none=True)
+            value.backward()
+            optimizer.step()
+
+        return step
+
+    steps = {count: make_step(count) for count in points}
+    cpu: dict[int, list[float]] = {count: [] for count in points}
+    wall: dict[int, list[float]] = {count: [] for count in points}
+    load_before = os.getloadavg()
+    for k in range(repeats + 1):
+        for count, step in steps.items():
+            began, began_cpu = time.perf_counter(), time.process_time()
+            step()
+            if k:  # the first round warms up
+                wall[count].append(time.perf_counter() - began)
+                cpu[count].append(time.process_time() - began_cpu)
+    figures: dict[str, Any] = {"load_before": load_before, "load_after": os.getloadavg(), "steps": repeats}
+    for count in points:
+        figures[f"points_{count}"] = {
+            "cpu_seconds_per_step": float(np.median(cpu[count])),
+            "wall_seconds_per_step": float(np.median(wall[count])),
+            "cpu_seconds_per_epoch_20000": float(np.median(cpu[count])) * 1250,
+        }
+    base = figures[f"points_{points[0]}"]["cpu_seconds_per_step"]
+    for count in points[1:]:
+        figures[f"points_{count}"]["cpu_speedup"] = base / figures[f"points_{count}"]["cpu_seconds_per_step"]
+    return figures
+
+
 def short_run(store: str, epochs: int, label: str, overrides: dict[str, Any], compile_model: bool = False) -> dict:
     from orncbf.store import DatasetReader
     from orncbf.training import fit
@@ -331,7 +402,8 @@ def short_runs(store: str, epochs: int, label: str, overrides: dict[str, Any], s
     return {**mean_over_seeds(rows), "per_seed": rows}
 
 
-SECTIONS = ("epoch", "paper", "speedups", "features")
+SECTIONS = ("epoch", "paper", "speedups", "features", "paper-points")
+CANDIDATES = ("baseline", "points", "lean")
 
 
 def main() -> int:
@@ -344,6 +416,8 @@ def main() -> int:
     parser.add_argument("--sections", nargs="+", choices=SECTIONS, default=list(SECTIONS))
     parser.add_argument("--variants", nargs="+", choices=("orn", "on"), default=["orn"], help="for the featurisation")
     parser.add_argument("--compile", action="store_true", help="also try torch.compile (minutes to compile on CPU)")
+    parser.add_argument("--candidates", nargs="+", choices=CANDIDATES, default=list(CANDIDATES), help="of 3.")
+    parser.add_argument("--repeats", type=int, default=10, help="timed steps per variant in 5.")
     parser.add_argument("--json", type=Path, help="write every figure here")
     parser.add_argument("--internal", nargs="+", help=argparse.SUPPRESS)
     args = parser.parse_args()
@@ -378,11 +452,12 @@ def main() -> int:
         from orncbf.store import DatasetReader
 
         points = int(np.prod(DatasetReader(store).layout.patch_shape))
-        candidates: list[tuple[str, dict[str, Any]]] = [
-            ("baseline", {}),
-            (f"points {points // 4}/{points}", {"points_per_sample": points // 4}),
-            ("lean head (latent 64)", {"model": {"hyper": {"latent_dim": 64}}}),
-        ]
+        known: dict[str, tuple[str, dict[str, Any]]] = {
+            "baseline": ("baseline", {}),
+            "points": (f"points {points // 4}/{points}", {"points_per_sample": points // 4}),
+            "lean": ("lean head (latent 64)", {"model": {"hyper": {"latent_dim": 64}}}),
+        }
+        candidates = [known[name] for name in args.candidates]
         runs = [short_runs(store, args.epochs, label, overrides, args.seeds) for label, overrides in candidates]
         if args.compile:
             runs.append(short_runs(store, args.epochs, "torch.compile", {}, args.seeds, compile_model=True))
@@ -398,6 +473,15 @@ def main() -> int:
                 features.append(short_runs(store, args.epochs, f"{variant}: {label}", overrides, args.seeds))
         print_table(features, ["label", *METRICS, "rmse_between_heading_nodes", "rmse_past_last_heading_node"])
         results["featurisation"] = features
+
+    if "paper-points" in args.sections:
+        print(f"\n5. paper's step, every point vs a random quarter, {args.repeats} interleaved steps each, 1 thread")
+        figures = paper_points(args.repeats)
+        print(f"   load average before {figures['load_before']}, after {figures['load_after']}")
+        for key, value in figures.items():
+            if key.startswith("points_"):
+                print(f"   {key}: " + ", ".join(f"{k} {v:.4g}" for k, v in value.items()))
+        results["paper_points"] = figures
     if args.json:
         args.json.write_text(json.dumps(results, indent=2))
     return 0
