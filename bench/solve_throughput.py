@@ -12,14 +12,25 @@ window, up to 30 s), so it measures what the horizon choice costs.
 
     python bench/solve_throughput.py --dynamics dubins_car --costmaps 4
     python bench/solve_throughput.py --dynamics double_integrator_2d --grid 40,40,12,12 --resolution 0.15
+    taskset -c 1 python bench/solve_throughput.py --skip-common --upwinds hj_reachability orncbf  # old vs new kernel
+
+--upwinds runs orncbf's solver once per upwind implementation (`SolverSettings.upwind`), the
+solves of each costmap one after the other so that both see the same load; CPU seconds
+(process time) are reported beside wall seconds, as on a shared machine they are the steadier.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import platform
+import resource
+import subprocess
+import sys
+import tempfile
 import time
+from pathlib import Path
 
 import hj_reachability as hj
 import jax.numpy as jnp
@@ -56,6 +67,79 @@ def common_pattern_solve(hj_dynamics, hj_grid, accuracy: str, failure: np.ndarra
     return np.asarray(values[-1])
 
 
+def cpu_model() -> str:
+    """The CPU's model name (/proc/cpuinfo), or the platform's processor string."""
+    try:
+        with open("/proc/cpuinfo") as handle:
+            return next(line.split(":", 1)[1].strip() for line in handle if line.startswith("model name"))
+    except (OSError, StopIteration):
+        return platform.processor()
+
+
+def time_solver(build, dynamics, grid, occupancies: list, resolution: float) -> tuple[ReachabilitySolver, dict]:
+    """A solver built and compiled (counted in the per-costmap figure), each costmap solved, then every
+    augmented sample of each costmap made (the plan's solves and the exact transforms); CPU and wall s."""
+    wall, cpu = time.perf_counter(), time.process_time()
+    solver = build()
+    solver.solve(np.ones(grid.shape[:2], dtype=np.float32))  # free space: one window, compiles
+    compile_wall, compile_cpu = time.perf_counter() - wall, time.process_time() - cpu
+    results = [solver.solve(signed_distance(o, resolution)) for o in occupancies]
+    costmap_wall, costmap_cpu = time.perf_counter() - wall, time.process_time() - cpu
+    plan = augmentation_plan(dynamics, grid)
+    wall, cpu = time.perf_counter(), time.process_time()
+    for occupancy in occupancies:
+        solved = {
+            element: solver.solve(signed_distance(transform_costmap(occupancy, element), resolution)).value
+            for element in sorted({step.solve_element for step in plan})
+        }
+        augmented = [transform_values(dynamics, grid, solved[step.solve_element], step.derive_with) for step in plan]
+        assert len(augmented) == 8
+    samples = 8 * len(occupancies)
+    return solver, {
+        "compile_wall_seconds": compile_wall,
+        "compile_cpu_seconds": compile_cpu,
+        "wall_seconds_per_costmap": costmap_wall / len(occupancies),
+        "cpu_seconds_per_costmap": costmap_cpu / len(occupancies),
+        "wall_seconds_per_augmented_sample": (time.perf_counter() - wall) / samples,
+        "cpu_seconds_per_augmented_sample": (time.process_time() - cpu) / samples,
+        "final_times": [r.final_time for r in results],
+        "values": [r.value for r in results],
+        "load_after": os.getloadavg(),
+    }
+
+
+def time_in_checkout(checkout: str, args: argparse.Namespace, occupancies: list) -> dict:
+    """`time_solver` with the orncbf of another checkout (e.g. main, the code before a change), in a subprocess."""
+    with tempfile.TemporaryDirectory() as scratch:
+        inputs, outputs = Path(scratch) / "occupancies.npy", Path(scratch) / "values.npy"
+        np.save(inputs, np.stack(occupancies))
+        command = [sys.executable, __file__, "--internal-solve", str(inputs), str(outputs),
+                   "--dynamics", args.dynamics, "--accuracy", args.accuracy, "--tolerance", str(args.tolerance),
+                   "--window", str(args.window), *(["--grid", args.grid] if args.grid else []),
+                   *(["--resolution", str(args.resolution)] if args.resolution else [])]  # fmt: skip
+        env = {**os.environ, "PYTHONPATH": str(Path(checkout).resolve())}
+        done = subprocess.run(command, capture_output=True, text=True, check=True, env=env)
+        entry = json.loads(done.stdout.strip().splitlines()[-1])
+        entry["values"] = list(np.load(outputs))
+    print(f"against {entry.pop('orncbf')}: {entry['cpu_seconds_per_augmented_sample']:.3f} CPU s per augmented sample")
+    return entry
+
+
+def internal_solve(args: argparse.Namespace, shape: tuple, resolution: float) -> None:
+    """The subprocess of `time_in_checkout`: only what every checkout's orncbf has (no new settings)."""
+    import orncbf
+
+    dynamics = make_dynamics(args.dynamics)
+    grid = StateGrid.for_costmap(dynamics, shape, resolution)
+    settings = SolverSettings(accuracy=args.accuracy, tolerance=args.tolerance, window=args.window)
+    inputs, outputs = args.internal_solve
+    occupancies = list(np.load(inputs))
+    _, entry = time_solver(lambda: ReachabilitySolver(dynamics, grid, settings), dynamics, grid, occupancies,
+                           resolution)  # fmt: skip
+    np.save(outputs, np.stack(entry.pop("values")))
+    print(json.dumps({**entry, "orncbf": orncbf.__file__}))
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--dynamics", default="dubins_car", choices=sorted(PAPER))
@@ -69,17 +153,30 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--batch", type=int, default=0, help="also time solve_batch over this many costmaps")
     parser.add_argument("--json", default=None, help="also write the figures here")
+    parser.add_argument("--skip-common", action="store_true", help="do not run the common hj_reachability pattern")
+    parser.add_argument("--against", help="also time the orncbf of this checkout (e.g. /path/to/main), in a subprocess")
+    parser.add_argument("--internal-solve", nargs=2, help=argparse.SUPPRESS)
+    parser.add_argument(
+        "--upwinds", nargs="+", choices=("orncbf", "hj_reachability"), default=["orncbf"],
+        help="orncbf's solver with each upwind implementation, side by side (the first is the one batched)",
+    )  # fmt: skip
     args = parser.parse_args()
 
     shape = tuple(int(n) for n in args.grid.split(",")) if args.grid else PAPER[args.dynamics]["grid"]
     resolution = args.resolution or PAPER[args.dynamics]["resolution"]
+    if args.internal_solve:
+        internal_solve(args, shape, resolution)
+        return
     dynamics = make_dynamics(args.dynamics)
     grid = StateGrid.for_costmap(dynamics, shape, resolution)
     patch = central_patch_slices(shape, (16, 16))
     occupancies = sample_costmaps(args.dynamics, args.costmaps, shape[0], resolution, args.seed)
     sdfs = [signed_distance(o, resolution) for o in occupancies]
     print(f"# {args.dynamics} grid {shape} @ {resolution} m, accuracy {args.accuracy}, {args.costmaps} costmaps")
-    print(f"# machine: {platform.machine()} {platform.processor() or ''} cores={__import__('os').cpu_count()}")
+    affinity = len(os.sched_getaffinity(0))
+    print(f"# machine: {platform.machine()} {cpu_model()} cores={os.cpu_count()} affinity={affinity}")
+    load_before = os.getloadavg()
+    print(f"# load average before: {load_before}")
 
     reference_solver = ReachabilitySolver(
         dynamics, grid, SolverSettings(accuracy=args.accuracy, tolerance=1e-5, window=0.5, max_time=30.0)
@@ -91,40 +188,39 @@ def main() -> None:
         print(f"reference: converged={result.converged} t={result.final_time:.1f}s last|ΔV|={result.last_delta:.1e}")
 
     # --- common pattern ----------------------------------------------------------------
-    hj_dynamics, hj_grid = HJDynamics(dynamics), grid.to_hj()
-    start = time.perf_counter()
-    common_errors = []
-    for sdf, reference in zip(sdfs, references, strict=True):
-        value = common_pattern_solve(
-            hj_dynamics, hj_grid, args.accuracy, reference_solver.failure_function(sdf), args.horizon
-        )
-        common_errors.append(float(np.abs(value - reference)[patch].max()))
-    common_seconds = (time.perf_counter() - start) / len(sdfs)
+    common_seconds, common_errors = float("nan"), [float("nan")]
+    if not args.skip_common:
+        hj_dynamics, hj_grid = HJDynamics(dynamics), grid.to_hj()
+        start = time.perf_counter()
+        common_errors = []
+        for sdf, reference in zip(sdfs, references, strict=True):
+            value = common_pattern_solve(
+                hj_dynamics, hj_grid, args.accuracy, reference_solver.failure_function(sdf), args.horizon
+            )
+            common_errors.append(float(np.abs(value - reference)[patch].max()))
+        common_seconds = (time.perf_counter() - start) / len(sdfs)
 
-    # --- orncbf: compile once (counted), converged horizon -------------------------------
-    settings = SolverSettings(accuracy=args.accuracy, tolerance=args.tolerance, window=args.window)
-    start = time.perf_counter()
-    solver = ReachabilitySolver(dynamics, grid, settings)
-    ours_errors, final_times = [], []
-    for sdf, reference in zip(sdfs, references, strict=True):
-        result = solver.solve(sdf)
-        ours_errors.append(float(np.abs(result.value - reference)[patch].max()))
-        final_times.append(result.final_time)
-    ours_seconds = (time.perf_counter() - start) / len(sdfs)
-
-    # --- augmented samples: the common pattern solves all 8; orncbf follows the plan -----
-    # Timed end to end: transformed costmaps, their SDFs, the solves and the exact transforms.
+    # --- orncbf: compile once (counted), converged horizon, per upwind implementation -----
     plan = augmentation_plan(dynamics, grid)
     solves_per_costmap = len({step.solve_element for step in plan})
-    start = time.perf_counter()
-    for occupancy in occupancies:
-        solved = {
-            element: solver.solve(signed_distance(transform_costmap(occupancy, element), resolution)).value
-            for element in sorted({step.solve_element for step in plan})
-        }
-        augmented = [transform_values(dynamics, grid, solved[step.solve_element], step.derive_with) for step in plan]
-        assert len(augmented) == 8
-    ours_augmented_seconds = (time.perf_counter() - start) / (8 * len(occupancies))
+    timed: dict[str, dict] = {}
+    if args.against:
+        timed["against"] = time_in_checkout(args.against, args, occupancies)
+    solvers = {}
+    for upwind in args.upwinds:
+        settings = SolverSettings(accuracy=args.accuracy, tolerance=args.tolerance, window=args.window, upwind=upwind)
+        solvers[upwind], timed[upwind] = time_solver(lambda s=settings: ReachabilitySolver(dynamics, grid, s),
+                                                     dynamics, grid, occupancies, resolution)  # fmt: skip
+    for entry in timed.values():
+        entry["max_patch_error"] = max(
+            float(np.abs(v - r)[patch].max()) for v, r in zip(entry.pop("values"), references, strict=True)
+        )
+    first = args.upwinds[0]
+    solver = solvers[first]
+    ours_seconds = timed[first]["wall_seconds_per_costmap"]
+    ours_errors = [timed[first]["max_patch_error"]]
+    final_times = timed[first]["final_times"]
+    ours_augmented_seconds = timed[first]["wall_seconds_per_augmented_sample"]
     common_augmented_seconds = common_seconds  # each augmented costmap is one more full common-pattern solve
 
     # --- batched solves: one vmapped call against the same costmaps one at a time ------
@@ -168,6 +264,16 @@ def main() -> None:
         "ours_seconds_per_augmented_sample": ours_augmented_seconds,
         "speedup_per_augmented_sample": common_augmented_seconds / ours_augmented_seconds,
         **batch_figures,
+        **{f"{label}_{name}": value for label, entry in timed.items() for name, value in entry.items()},
+        **{
+            f"{label}_over_{first}_cpu_per_augmented_sample": entry["cpu_seconds_per_augmented_sample"]
+            / timed[first]["cpu_seconds_per_augmented_sample"]
+            for label, entry in timed.items()
+            if label != first
+        },
+        "peak_rss_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+        "load_before": load_before,
+        "load_after": os.getloadavg(),
     }
     for key, value in figures.items():
         print(f"{key:40s} {value}")
