@@ -3,12 +3,12 @@
 # GPU, JAX and torch with CUDA, it finishes within 8 minutes; --cpu is the quick check the test
 # suite runs.
 #   bash bench/device_run.sh [--wheel PATH]... [--cpu] [--sections ...] [--json OUT]
-# --wheel installs a wheel from a path first, without its dependencies (hj_reachability carried
-# to a machine with no package index); ORNCBF_DEVICE_WHEELS takes a space-separated list too.
+# --wheel installs a wheel from a path first, without its dependencies and without an index
+# (hj_reachability carried to a machine that reaches no package index).
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 python=${PYTHON:-python}
-wheels=(${ORNCBF_DEVICE_WHEELS:-})
+wheels=()
 args=()
 while [ $# -gt 0 ]; do
   case $1 in
