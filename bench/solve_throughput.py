@@ -30,6 +30,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import hj_reachability as hj
@@ -108,6 +109,69 @@ def time_solver(build, dynamics, grid, occupancies: list, resolution: float) -> 
     }
 
 
+def march(solver: ReachabilitySolver, start: np.ndarray, failure: np.ndarray, tolerance: float) -> tuple:
+    """The solver's windows from `start` (not F) until max |ΔV| on the patch < tolerance: (V, steps)."""
+    values, failure_array, steps = jnp.asarray(start), jnp.asarray(failure), 0
+    for count in solver._windows():  # the solver's own window loop, from a given start
+        values, delta = solver._advance(values, failure_array, jnp.int32(count))
+        steps += count
+        if float(delta) < tolerance:
+            break
+    return np.asarray(values), steps
+
+
+def prolong(coarse: np.ndarray) -> np.ndarray:
+    """Coarse values on 2× coarser cell-centred positions, linear onto the fine nodes (ends extrapolated).
+    Each coarse node lies halfway between two fine ones, at 1/4 and 3/4 of a coarse cell."""
+    values = coarse
+    for axis in (0, 1):
+        v = np.moveaxis(values, axis, 0)
+        before = np.concatenate([2 * v[:1] - v[1:2], v[:-1]])
+        after = np.concatenate([v[1:], 2 * v[-1:] - v[-2:-1]])
+        fine = np.empty((2 * v.shape[0], *v.shape[1:]), v.dtype)
+        fine[0::2], fine[1::2] = 0.75 * v + 0.25 * before, 0.75 * v + 0.25 * after
+        values = np.moveaxis(fine, 0, axis)
+    return values
+
+
+def coarse_to_fine(solver, dynamics, grid, sdfs: list, references: list, patch: tuple) -> dict:
+    """A warm start: solve on a grid with half the positional nodes (the SDF averaged over 2×2 cells),
+    prolong, min with F, then converge on the fine grid; against the plain solve from V = F. The
+    fine solve is also run to 1e-5 from the warm start: it must reach the reference's fixed point."""
+    shape = grid.shape
+    coarse = ReachabilitySolver(
+        dynamics,
+        StateGrid.for_costmap(dynamics, (shape[0] // 2, shape[1] // 2, *shape[2:]), 2 * grid.resolution),
+        replace(solver.settings, patch=(solver.settings.patch[0] // 2, solver.settings.patch[1] // 2)),
+    )
+    tolerance = solver.settings.tolerance
+    rows = []
+    for sdf, reference in zip(sdfs, references, strict=True):
+        failure = solver.failure_function(sdf)
+        coarse_sdf = 0.25 * (sdf[0::2, 0::2] + sdf[1::2, 0::2] + sdf[0::2, 1::2] + sdf[1::2, 1::2])
+        coarse_failure = coarse.failure_function(coarse_sdf)
+        march(coarse, coarse_failure, coarse_failure, 1e9)  # compiles
+        cpu = time.process_time()
+        plain, plain_steps = march(solver, failure, failure, tolerance)
+        plain_cpu = time.process_time() - cpu
+        cpu = time.process_time()
+        coarse_values, coarse_steps = march(coarse, coarse_failure, coarse_failure, tolerance)
+        start = np.minimum(prolong(coarse_values), failure)
+        warm, warm_steps = march(solver, start, failure, tolerance)
+        warm_cpu = time.process_time() - cpu
+        tight, _ = march(solver, start, failure, 1e-5)
+        rows.append({
+            "plain_steps": plain_steps, "plain_cpu_seconds": plain_cpu,
+            "coarse_steps": coarse_steps, "warm_fine_steps": warm_steps, "warm_cpu_seconds": warm_cpu,
+            "plain_max_patch_error": float(np.abs(plain - reference)[patch].max()),
+            "warm_max_patch_error": float(np.abs(warm - reference)[patch].max()),
+            "prolonged_max_patch_error": float(np.abs(start - reference)[patch].max()),
+            "warm_tight_vs_reference_max_patch_difference": float(np.abs(tight - reference)[patch].max()),
+        })  # fmt: skip
+        print(f"coarse-to-fine: {rows[-1]}")
+    return {"coarse_to_fine": rows}
+
+
 def time_in_checkout(checkout: str, args: argparse.Namespace, occupancies: list) -> dict:
     """`time_solver` with the orncbf of another checkout (e.g. main, the code before a change), in a subprocess."""
     with tempfile.TemporaryDirectory() as scratch:
@@ -156,6 +220,7 @@ def main() -> None:
     parser.add_argument("--skip-common", action="store_true", help="do not run the common hj_reachability pattern")
     parser.add_argument("--against", help="also time the orncbf of this checkout (e.g. /path/to/main), in a subprocess")
     parser.add_argument("--internal-solve", nargs=2, help=argparse.SUPPRESS)
+    parser.add_argument("--coarse-to-fine", action="store_true", help="also time a warm start from a 2x coarser grid")
     parser.add_argument(
         "--upwinds", nargs="+", choices=("orncbf", "hj_reachability"), default=["orncbf"],
         help="orncbf's solver with each upwind implementation, side by side (the first is the one batched)",
@@ -223,6 +288,8 @@ def main() -> None:
     ours_augmented_seconds = timed[first]["wall_seconds_per_augmented_sample"]
     common_augmented_seconds = common_seconds  # each augmented costmap is one more full common-pattern solve
 
+    coarse_figures = coarse_to_fine(solver, dynamics, grid, sdfs, references, patch) if args.coarse_to_fine else {}
+
     # --- batched solves: one vmapped call against the same costmaps one at a time ------
     batch_figures = {}
     if args.batch > 1:
@@ -271,6 +338,7 @@ def main() -> None:
             for label, entry in timed.items()
             if label != first
         },
+        **coarse_figures,
         "peak_rss_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
         "load_before": load_before,
         "load_after": os.getloadavg(),

@@ -14,8 +14,8 @@
    `torch.compile` of the model; s/epoch and validation metrics after the same epochs
    (--candidates picks which).
 5. paper points: the paper's step with every one of the 7,680 points against a random
-   1,920 (`points_per_sample`, a quarter, as in 3.), side by side in one process, steps
-   interleaved so that both see the same load; CPU and wall seconds per step.
+   half (3,840) and quarter (1,920) (`points_per_sample`, as in 3.), side by side in one
+   process, steps interleaved so that all see the same load; CPU and wall seconds per step.
 4. featurisation: K epochs with θ ↦ (cos θ, sin θ) and inputs scaled to [−1, 1] against raw
    states.
 
@@ -230,7 +230,7 @@ def paper_step(repeats: int = 3) -> dict[str, Any]:
 # --- 3 and 4. short runs through the library's fit --------------------------------------------
 
 
-def paper_points(repeats: int, points: tuple[int, ...] = (7680, 1920)) -> dict[str, Any]:
+def paper_points(repeats: int, points: tuple[int, ...] = (7680, 3840, 1920)) -> dict[str, Any]:
     """CPU and wall s per paper-size optimizer step for each points-per-sample, interleaved in one process.
 
     The subset is drawn per step and sample as `BatchSource.load_training` draws it (a random
@@ -403,7 +403,7 @@ def short_runs(store: str, epochs: int, label: str, overrides: dict[str, Any], s
 
 
 SECTIONS = ("epoch", "paper", "speedups", "features", "paper-points")
-CANDIDATES = ("baseline", "points", "lean")
+CANDIDATES = ("baseline", "points", "half", "lean")
 
 
 def main() -> int:
@@ -416,7 +416,9 @@ def main() -> int:
     parser.add_argument("--sections", nargs="+", choices=SECTIONS, default=list(SECTIONS))
     parser.add_argument("--variants", nargs="+", choices=("orn", "on"), default=["orn"], help="for the featurisation")
     parser.add_argument("--compile", action="store_true", help="also try torch.compile (minutes to compile on CPU)")
-    parser.add_argument("--candidates", nargs="+", choices=CANDIDATES, default=list(CANDIDATES), help="of 3.")
+    parser.add_argument(
+        "--candidates", nargs="+", choices=CANDIDATES, default=["baseline", "points", "lean"], help="of 3."
+    )
     parser.add_argument("--repeats", type=int, default=10, help="timed steps per variant in 5.")
     parser.add_argument("--json", type=Path, help="write every figure here")
     parser.add_argument("--internal", nargs="+", help=argparse.SUPPRESS)
@@ -455,6 +457,7 @@ def main() -> int:
         known: dict[str, tuple[str, dict[str, Any]]] = {
             "baseline": ("baseline", {}),
             "points": (f"points {points // 4}/{points}", {"points_per_sample": points // 4}),
+            "half": (f"points {points // 2}/{points}", {"points_per_sample": points // 2}),
             "lean": ("lean head (latent 64)", {"model": {"hyper": {"latent_dim": 64}}}),
         }
         candidates = [known[name] for name in args.candidates]
@@ -475,7 +478,7 @@ def main() -> int:
         results["featurisation"] = features
 
     if "paper-points" in args.sections:
-        print(f"\n5. paper's step, every point vs a random quarter, {args.repeats} interleaved steps each, 1 thread")
+        print(f"\n5. paper's step, every point vs a random half and quarter, {args.repeats} interleaved steps, 1 thread")
         figures = paper_points(args.repeats)
         print(f"   load average before {figures['load_before']}, after {figures['load_after']}")
         for key, value in figures.items():
