@@ -478,7 +478,7 @@ def main() -> int:
         results["featurisation"] = features
 
     if "paper-points" in args.sections:
-        print(f"\n5. paper's step, every point vs a random half and quarter, {args.repeats} interleaved steps, 1 thread")
+        print(f"\n5. paper's step, all, half and a quarter of the points, {args.repeats} interleaved steps, 1 thread")
         figures = paper_points(args.repeats)
         print(f"   load average before {figures['load_before']}, after {figures['load_after']}")
         for key, value in figures.items():
