@@ -10,8 +10,12 @@ differences D1 − D0, D2 − D1, D3 − D2.
 
 hj applies the 1-D scheme through nested vmaps over the other axes and stacks the dims
 into a trailing axis; here each axis is sliced directly and its left/right pair returned
-on its own, so XLA sees a few fused elementwise loops per axis (~2.7× less CPU per Dubins
-step, ~3.6× per double-integrator step on the paper grids, docs/benchmarks.md).
+on its own, so XLA sees a few fused elementwise loops per axis. With the integrator's
+layout (`orncbf.hj_integrator`) a step on the paper grids takes 3.6× (Dubins) and 4.5×
+(double integrator) less CPU than hj's derivatives did (docs/benchmarks.md). Keep the
+reciprocal 1/(S + ε)² below: the algebraically equal form left = a0 + (a1 − a0)·2q0/(2q0 + q1)
+with q = (S + ε)² made a whole step ~10× slower under XLA on CPU (measured; on one axis alone it
+was not slower, so it is XLA's fusion of the step, not the arithmetic).
 The result equals hj's to float32 rounding (~1e-7 relative; tests compare them).
 """
 
