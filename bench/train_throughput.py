@@ -230,7 +230,9 @@ def paper_step(repeats: int = 3) -> dict[str, Any]:
 # --- 3 and 4. short runs through the library's fit --------------------------------------------
 
 
-def paper_points(repeats: int, points: tuple[int, ...] = (7680, 3840, 1920)) -> dict[str, Any]:
+def paper_points(
+    repeats: int, points: tuple[int, ...] = (7680, 3840, 1920), threads: tuple[int, ...] = (1,)
+) -> dict[str, Any]:
     """CPU and wall s per paper-size optimizer step for each points-per-sample, interleaved in one process.
 
     The subset is drawn per step and sample as `BatchSource.load_training` draws it (a random
@@ -272,27 +274,31 @@ def paper_points(repeats: int, points: tuple[int, ...] = (7680, 3840, 1920)) -> 
 
         return step
 
-    steps = {count: make_step(count) for count in points}
-    cpu: dict[int, list[float]] = {count: [] for count in points}
-    wall: dict[int, list[float]] = {count: [] for count in points}
+    variants = [(count, t) for t in threads for count in points]
+    steps = {variant: make_step(variant[0]) for variant in variants}
+    cpu: dict[tuple[int, int], list[float]] = {variant: [] for variant in variants}
+    wall: dict[tuple[int, int], list[float]] = {variant: [] for variant in variants}
     load_before = os.getloadavg()
     for k in range(repeats + 1):
-        for count, step in steps.items():
+        for (count, thread_count), step in steps.items():
+            torch.set_num_threads(thread_count)
             began, began_cpu = time.perf_counter(), time.process_time()
             step()
             if k:  # the first round warms up
-                wall[count].append(time.perf_counter() - began)
-                cpu[count].append(time.process_time() - began_cpu)
+                wall[count, thread_count].append(time.perf_counter() - began)
+                cpu[count, thread_count].append(time.process_time() - began_cpu)
+    torch.set_num_threads(1)
     figures: dict[str, Any] = {"load_before": load_before, "load_after": os.getloadavg(), "steps": repeats}
-    for count in points:
-        figures[f"points_{count}"] = {
-            "cpu_seconds_per_step": float(np.median(cpu[count])),
-            "wall_seconds_per_step": float(np.median(wall[count])),
-            "cpu_seconds_per_epoch_20000": float(np.median(cpu[count])) * 1250,
+    base = float(np.median(cpu[points[0], threads[0]]))
+    for count, thread_count in variants:
+        name = f"points_{count}" + (f"_threads_{thread_count}" if len(threads) > 1 else "")
+        figures[name] = {
+            "cpu_seconds_per_step": float(np.median(cpu[count, thread_count])),
+            "wall_seconds_per_step": float(np.median(wall[count, thread_count])),
+            "cpu_seconds_per_epoch_20000": float(np.median(cpu[count, thread_count])) * 1250,
+            "wall_seconds_per_epoch_20000": float(np.median(wall[count, thread_count])) * 1250,
+            "cpu_speedup": base / float(np.median(cpu[count, thread_count])),
         }
-    base = figures[f"points_{points[0]}"]["cpu_seconds_per_step"]
-    for count in points[1:]:
-        figures[f"points_{count}"]["cpu_speedup"] = base / figures[f"points_{count}"]["cpu_seconds_per_step"]
     return figures
 
 
@@ -420,6 +426,7 @@ def main() -> int:
         "--candidates", nargs="+", choices=CANDIDATES, default=["baseline", "points", "lean"], help="of 3."
     )
     parser.add_argument("--repeats", type=int, default=10, help="timed steps per variant in 5.")
+    parser.add_argument("--threads", type=int, nargs="+", default=[1], help="torch threads of 5.'s variants")
     parser.add_argument("--json", type=Path, help="write every figure here")
     parser.add_argument("--internal", nargs="+", help=argparse.SUPPRESS)
     args = parser.parse_args()
@@ -478,8 +485,8 @@ def main() -> int:
         results["featurisation"] = features
 
     if "paper-points" in args.sections:
-        print(f"\n5. paper's step, all, half and a quarter of the points, {args.repeats} interleaved steps, 1 thread")
-        figures = paper_points(args.repeats)
+        print(f"\n5. paper's step, all, half and a quarter of the points, {args.repeats} interleaved steps")
+        figures = paper_points(args.repeats, threads=tuple(args.threads))
         print(f"   load average before {figures['load_before']}, after {figures['load_after']}")
         for key, value in figures.items():
             if key.startswith("points_"):
