@@ -298,8 +298,8 @@ def print_figures(figures: dict[str, Any]) -> None:
     for key, value in figures.items():
         paper = PAPER_RTX3090.get(key)
         shown = f"{value:12.4g}" if isinstance(value, float) else f"{value!s:>12s}"
-        faster = paper and isinstance(value, float) and value > 0
-        ratio = f"   ({paper / value:.2f}× the paper's rate)" if faster else ""
+        comparable = paper is not None and isinstance(value, float) and value > 0
+        ratio = f"   ({paper / value:.2f}× the paper's rate)" if comparable else ""
         print(f"{key:44s} {shown} {'' if paper is None else f'{paper:15.4g}':>15s}  {UNITS.get(key, '')}{ratio}")
 
 

@@ -7,7 +7,8 @@ SDF of `orncbf.sdf` at the positional nodes, constant along the other dims.
 
 Time stepping is hj_reachability's Lax-Friedrichs scheme with its upwind
 derivatives and TVD Runge-Kutta, fused for time-invariant control-affine models
-(`orncbf.hj_integrator`; several times faster per step than `hj.step` on CPU).
+(`orncbf.hj_integrator`; several times faster per step than `hj.step` on CPU), the
+`high` preset's WENO3 computed by `orncbf.upwind` (hj's formulas, sliced per axis).
 
 Compiles. F is an argument of the jitted window function, never a closure
 constant (a fresh `min(V, F)` closure per costmap is what makes `hj.step`
