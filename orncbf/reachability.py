@@ -7,7 +7,8 @@ SDF of `orncbf.sdf` at the positional nodes, constant along the other dims.
 
 Time stepping is hj_reachability's Lax-Friedrichs scheme with its upwind
 derivatives and TVD Runge-Kutta, fused for time-invariant control-affine models
-(`orncbf.hj_integrator`; several times faster per step than `hj.step` on CPU).
+(`orncbf.hj_integrator`; several times faster per step than `hj.step` on CPU), the
+`high` preset's WENO3 computed by `orncbf.upwind` (hj's formulas, sliced per axis).
 
 Compiles. F is an argument of the jitted window function, never a closure
 constant (a fresh `min(V, F)` closure per costmap is what makes `hj.step`
@@ -62,7 +63,8 @@ class ReachabilitySolver:
         self.grid = grid
         self.settings = settings
         self.patch_slices = central_patch_slices(grid.shape, settings.patch)
-        integrator = FusedLaxFriedrichs(dynamics, grid, settings.to_hj(), settings.cfl)
+        integrator = FusedLaxFriedrichs(dynamics, grid, settings.to_hj(), settings.cfl, settings.upwind)
+        self.integrator = integrator
         self.time_step = integrator.time_step
         # Windows of whole CFL steps, so every check lands on a step boundary.
         self.steps_per_window = max(1, round(settings.window / self.time_step))
