@@ -30,7 +30,9 @@ def test_every_spec_option_reaches_the_library_settings() -> None:
     settings = SolverSettings.from_spec(options, patch=(6, 4))
     assert settings == SolverSettings(accuracy="medium", tolerance=2e-3, window=0.25, max_time=7.0, patch=(6, 4))
     library_only = {field.name for field in dataclasses.fields(SolverSettings)} - set(SolverSpec.model_fields)
-    assert library_only == {"cfl", "patch"}  # the patch comes from the spec's grid; the CFL number is fixed
+    # the patch comes from the spec's grid; the CFL number is fixed; the upwind implementation
+    # ("orncbf", equal to hj_reachability's to float32 rounding, or hj's own) is the benchmarks' choice
+    assert library_only == {"cfl", "patch", "upwind"}
 
 
 def test_the_job_spec_and_the_oracle_use_the_one_schema() -> None:
