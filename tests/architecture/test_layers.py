@@ -36,6 +36,8 @@ ROBOT_THIRD_PARTY = {"numpy", "httpx"}  # httpx: orncbf.client alone (`orncbf[cl
 KNOWN_UPWARD = {
     ("orncbf.training.calibration", "schemas.margin"): "part A: the margin record of the checkpoint manifest",
     ("orncbf.evaluation.learned", "schemas.margin"): "part A: a server's /v1/model margin, read as the manifest's",
+    ("orncbf.checkpoints.manifest", "schemas.margin"): "part A: the manifest's margin record is schemas' SafetyMargin",
+    ("orncbf.checkpoints.write", "schemas.margin"): "part A: the writer validates the margin record with it",
 }
 KNOWN_CYCLE_EDGES: dict[tuple[str, str], str] = {}
 
