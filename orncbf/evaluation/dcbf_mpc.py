@@ -22,7 +22,6 @@ class DCBFMPC(SDFMPC):
 
     name = "dcbf_mpc"
 
-    def obstacle_constraints(self, ca: Any, sdf: Any, positions: list[Any], values: Any) -> list[Any]:
-        margin, decay = self.settings.margin, 1.0 - self.settings.gamma
-        h = [sdf(p, values) - margin for p in positions]
+    def obstacle_constraints(self, h: list[Any]) -> list[Any]:
+        decay = 1.0 - self.settings.gamma
         return [h[k + 1] - decay * h[k] for k in range(len(h) - 1)]

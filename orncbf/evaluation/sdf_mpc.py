@@ -16,9 +16,9 @@ exact-Hessian mode tolerates.
 The planner is a nominal controller with an `observe` hook (`orncbf.sim.Planner`): the loop
 calls it every tick (200 Hz) and it replans every 1/rate_hz s (paper: 20 Hz), holding ω_0
 between replans. Each solve is warm-started from the previous solution shifted by the time
-since it was computed (then retried from two arcs, `solve`). A replan that fails or runs past
-`max_solve_s` of CPU time falls back to the last good plan, read at the current time (the
-previous plan shifted), and is counted.
+since it was computed (`solve`; how it is solved: `orncbf.evaluation.mpc_solver`). A replan
+that fails, is screened out as infeasible or runs past `max_solve_s` of CPU time falls back to
+the last good plan, read at the current time (the previous plan shifted), and is counted.
 
 `casadi` is imported here only, so the library imports without it.
 """
@@ -27,16 +27,25 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
 from orncbf.dynamics import DubinsCar
+from orncbf.evaluation.mpc_solver import SolverOptions
+from orncbf.interpolation import bilinear
 from orncbf.sdf import signed_distance
 from orncbf.sim import Observation
 
 TIMED_OUT = "Maximum_CpuTime_Exceeded"  # IPOPT's status past max_cpu_time; also a replan over its budget
+SCREENED = "Infeasible_First_Step"  # no ω_0 meets the first step's obstacle constraint: IPOPT not called
+# Neighbouring node values of `signed_distance` differ by at most one cell, so each partial
+# derivative of the bilinear d̂ is at most 1 and d̂ is √2-Lipschitz.
+SDF_LIPSCHITZ = math.sqrt(2.0)
+
+
+Guess = tuple[np.ndarray, np.ndarray]  # (N+1, 3) states and (N,) controls, robot-centred frame
 
 
 class PlannerError(ValueError):
@@ -56,6 +65,7 @@ class MPCSettings:
     gamma: float = 0.1  # DCBF decay: h(x_{k+1}) ≥ (1 − γ) h(x_k); tuned, schemas.evaluation.MPCSpec
     max_solve_s: float = 0.05  # IPOPT max_cpu_time: a 20 Hz loop allows 50 ms
     max_iter: int = 100
+    solver: SolverOptions = field(default_factory=SolverOptions)  # the solve strategy (`mpc_solver`): the fast preset
 
     def __post_init__(self) -> None:
         if self.horizon < 1:
@@ -80,6 +90,7 @@ class Plan:
     time: float
     success: bool
     status: str
+    multipliers: Any = None  # IPOPT's (lam_x, lam_g) at this solution, to warm-start the next solve
 
     def control_at(self, time_s: float, step: float) -> float:
         """ω of this plan at `time_s` (zero-order hold per step, the last one held past the horizon)."""
@@ -109,6 +120,7 @@ class SDFMPC:
         self.ticks_per_replan = max(1, round(control_rate / settings.rate_hz))
         self.tick_seconds = 1.0 / control_rate
         self._solver, self._bounds = self._build()
+        self._field = np.zeros(self.cells)
         self._values = np.zeros(self.cells[0] * self.cells[1])
         self._centre = np.zeros(2)
         self.reset()
@@ -125,44 +137,47 @@ class SDFMPC:
         low, high = np.array([xs[0], ys[0]]), np.array([xs[-1], ys[-1]])
         return lambda position, values: interpolant(ca.fmin(ca.fmax(position, low), high), values)
 
-    def obstacle_constraints(self, ca: Any, sdf: Any, positions: list[Any], values: Any) -> list[Any]:
-        """g_k ≥ 0 for the predicted positions p_0..p_N: here d̂(p_k) − margin for k ≥ 1."""
-        return [sdf(p, values) - self.settings.margin for p in positions[1:]]
+    def obstacle_constraints(self, h: list[Any]) -> list[Any]:
+        """g_k ≥ 0 from h_k = d̂(p_k) − margin at p_0..p_N (CasADi expressions or numbers): here
+        h_k ≥ 0 for k ≥ 1."""
+        return h[1:]
+
+    def _rk4(self, x: Any, u: Any, stack: Any, cos: Any, sin: Any) -> Any:
+        """The state one prediction step on from x under ω = u (CasADi or numpy, by `stack`)."""
+        speed, dt = self.dynamics.speed, self.settings.step
+
+        def rate(z: Any) -> Any:
+            return stack([speed * cos(z[2]), speed * sin(z[2]), u])
+
+        k1 = rate(x)
+        k2 = rate(x + dt / 2 * k1)
+        k3 = rate(x + dt / 2 * k2)
+        k4 = rate(x + dt * k3)
+        return x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
 
     def _build(self) -> tuple[Any, dict[str, Any]]:
         import casadi as ca
 
         s = self.settings
         n = s.horizon
-        speed = self.dynamics.speed
         states = ca.SX.sym("x", 3, n + 1)
         controls = ca.SX.sym("w", n)
         parameters = ca.SX.sym("p", 3 + 2 + self.cells[0] * self.cells[1])
         start, goal, values = parameters[0:3], parameters[3:5], parameters[5:]
 
-        def rate(x: Any, u: Any) -> Any:
-            return ca.vertcat(speed * ca.cos(x[2]), speed * ca.sin(x[2]), u)
+        def stack(entries: list[Any]) -> Any:
+            return ca.vertcat(*entries)
 
         dynamics_gaps = [states[:, 0] - start]
         cost: Any = 0
         for k in range(n):
             x, u = states[:, k], controls[k]
-            k1 = rate(x, u)
-            k2 = rate(x + s.step / 2 * k1, u)
-            k3 = rate(x + s.step / 2 * k2, u)
-            k4 = rate(x + s.step * k3, u)
-            dynamics_gaps.append(states[:, k + 1] - (x + s.step / 6 * (k1 + 2 * k2 + 2 * k3 + k4)))
+            dynamics_gaps.append(states[:, k + 1] - self._rk4(x, u, stack, ca.cos, ca.sin))
             cost += s.goal_weight * ca.sumsqr(states[0:2, k + 1] - goal) + s.control_weight * u**2
         sdf = self._sdf(ca)
-        obstacles = self.obstacle_constraints(ca, sdf, [states[0:2, k] for k in range(n + 1)], values)
+        obstacles = self.obstacle_constraints([sdf(states[0:2, k], values) - s.margin for k in range(n + 1)])
         constraints = ca.vertcat(*dynamics_gaps, *obstacles)
-        options: dict[str, Any] = {
-            "print_time": False,
-            "ipopt.print_level": 0,
-            "ipopt.sb": "yes",
-            "ipopt.max_cpu_time": s.max_solve_s,
-            "ipopt.max_iter": s.max_iter,
-        }
+        options = s.solver.ipopt(s.max_solve_s, s.max_iter)
         variables = ca.vertcat(ca.vec(states), controls)
         problem: dict[str, Any] = {"x": variables, "p": parameters, "f": cost, "g": constraints}
         solver = ca.nlpsol(self.name, "ipopt", problem, options)
@@ -174,7 +189,7 @@ class SDFMPC:
             "lbg": np.zeros(gaps + count),
             "ubg": np.concatenate([np.zeros(gaps), np.full(count, np.inf)]),
         }
-        return solver, bounds
+        return solver, {name: ca.DM(bound) for name, bound in bounds.items()}  # converted once, not per solve
 
     # --- the loop's side --------------------------------------------------------------
 
@@ -182,10 +197,13 @@ class SDFMPC:
         """Forget the last plan and the counters (a new run)."""
         self._tick = 0
         self._plan: Plan | None = None
+        self._fell_back = False  # the last replan failed
+        self._side = 0  # the arc tried after the next fallback (`_guesses`)
         self._control = 0.0
         self.solve_seconds: list[float] = []
         self.fallbacks = 0
         self.timeouts = 0
+        self.screened = 0
 
     @property
     def last_plan(self) -> Plan | None:
@@ -198,39 +216,48 @@ class SDFMPC:
                 f"the planner was built for {self.cells} cells at {self.resolution} m, the observation has "
                 f"{observation.occupancy.shape} at {observation.resolution} m"
             )
-        field = signed_distance(observation.occupancy, observation.resolution).astype(np.float64)
-        self._values = field.ravel(order="F")  # CasADi's grid order: the first axis fastest
+        self._field = signed_distance(observation.occupancy, observation.resolution).astype(np.float64)
+        self._values = self._field.ravel(order="F")  # CasADi's grid order: the first axis fastest
         self._centre = np.asarray(observation.centre, dtype=np.float64)
 
     def __call__(self, state: np.ndarray, goal: np.ndarray) -> np.ndarray:
         """ω for this tick: a replan every `ticks_per_replan` ticks, ω_0 held in between."""
         if self._tick % self.ticks_per_replan == 0:
-            now = self._tick * self.tick_seconds
-            plan = self.solve(state, goal, now)
-            if plan.success:
-                self._plan = plan
-            else:
-                self.fallbacks += 1
-                self.timeouts += plan.status == TIMED_OUT
-            self._control = self._plan.control_at(now, self.settings.step) if self._plan is not None else 0.0
+            self.replan(state, goal, self._tick * self.tick_seconds)
         self._tick += 1
         return np.array([self._control])
 
+    def replan(self, state: np.ndarray, goal: np.ndarray, now: float) -> Plan:
+        """One replan at time `now`: solve, keep the plan or fall back (counted), set ω to hold."""
+        plan = self.solve(state, goal, now)
+        self._fell_back = not plan.success
+        if plan.success:
+            self._plan = plan
+        else:
+            self.fallbacks += 1
+            self.timeouts += plan.status == TIMED_OUT
+            self.screened += plan.status == SCREENED
+        self._control = self._plan.control_at(now, self.settings.step) if self._plan is not None else 0.0
+        return plan
+
     def solve(self, state: np.ndarray, goal: np.ndarray, now: float = 0.0, warm: bool = True) -> Plan:
         """The NLP from `state` (world frame) at time `now`, from one initial guess after another
-        until one succeeds: the last good plan shifted to `now` (with `warm`) or straight ahead,
-        then full-rate arcs to the left and to the right (a straight guess through a thin wall
-        sees only the gradient of d̂ across it, which no turn follows), while the replan's
-        `max_solve_s` of CPU time lasts. The solve time is the CPU time of all attempts (process
-        time: a loaded machine does not inflate it, as it would wall time); the plan is the
-        first success, else the last attempt's (failed) iterate."""
-        local = np.array([state[0] - self._centre[0], state[1] - self._centre[1], state[2]], dtype=np.float64)
-        parameters = np.concatenate([local, np.asarray(goal, dtype=np.float64) - self._centre, self._values])
-        first = self._shifted(local, now) if warm and self._plan is not None else self._arc(local, 0.0)
-        omega = self.dynamics.max_turn_rate
+        (`_guesses`) until one succeeds or the replan's `max_solve_s` of CPU time is spent. With
+        `SolverOptions.screen_first_step`, a state from which no ω_0 meets the first step's
+        constraint fails at once (`SCREENED`). The solve time is the CPU time of the replan
+        (process time: a loaded machine does not inflate it, as it would wall time); the plan is
+        the first success, else the last attempt's (failed) iterate."""
+        import casadi as ca
+
         started = time.process_time()
-        for guess in (first, self._arc(local, omega), self._arc(local, -omega)):
-            plan = self._attempt(guess, parameters, now)
+        local = np.array([state[0] - self._centre[0], state[1] - self._centre[1], state[2]], dtype=np.float64)
+        if self.settings.solver.screen_first_step and self._first_step_infeasible(local):
+            self.solve_seconds.append(time.process_time() - started)
+            return self._screened(local, now)
+        # converted once per replan (H·W values), not once per attempt
+        parameters = ca.DM(np.concatenate([local, np.asarray(goal, dtype=np.float64) - self._centre, self._values]))
+        for guess, multipliers in self._guesses(local, now, warm and self._plan is not None):
+            plan = self._attempt(guess, multipliers, parameters, now)
             if plan.success or time.process_time() - started >= self.settings.max_solve_s:
                 break
         spent = time.process_time() - started
@@ -239,16 +266,64 @@ class SDFMPC:
             return Plan(plan.states, plan.controls, plan.time, False, TIMED_OUT)
         return plan
 
-    def _attempt(self, guess: tuple[np.ndarray, np.ndarray], parameters: np.ndarray, now: float) -> Plan:
+    def _guesses(self, local: np.ndarray, now: float, warm: bool) -> list[tuple[Guess, Any]]:
+        """The initial guesses of one replan in the order tried, each with IPOPT multipliers to
+        start from (or None). Warm: the last good plan shifted to `now` (with its multipliers,
+        `SolverOptions.warm_multipliers`), then full-rate arcs to the left and to the right;
+        cold: straight ahead, then the arcs. A straight guess through a thin wall sees only the
+        gradient of d̂ across it, which no turn follows; the arcs also end runs of fallbacks in
+        which every replan starts from the same stale plan. In such a run, a replan after a
+        fallback tries `SolverOptions.arcs_after_fallback` of the two arcs (one: the sides
+        alternate from replan to replan)."""
+        options = self.settings.solver
+        omega = self.dynamics.max_turn_rate
+        arcs: list[tuple[Guess, Any]] = [(self._arc(local, omega), None), (self._arc(local, -omega), None)]
+        if not warm:
+            return [(self._arc(local, 0.0), None), *arcs]
+        assert self._plan is not None
+        first = (self._shifted(local, now), self._plan.multipliers if options.warm_multipliers else None)
+        if self._fell_back and options.arcs_after_fallback < 2:
+            self._side = (self._side + 1) % 2
+            return [first, *arcs[self._side : self._side + options.arcs_after_fallback]]
+        return [first, *arcs]
+
+    def _attempt(self, guess: Guess, multipliers: Any, parameters: Any, now: float) -> Plan:
         n = self.settings.horizon
-        solution = self._solver(x0=np.concatenate([guess[0].ravel(), guess[1]]), p=parameters, **self._bounds)
+        start = {} if multipliers is None else {"lam_x0": multipliers[0], "lam_g0": multipliers[1]}
+        solution = self._solver(x0=np.concatenate([guess[0].ravel(), guess[1]]), p=parameters, **self._bounds, **start)
         stats = self._solver.stats()
         flat = np.asarray(solution["x"]).ravel()
         states = flat[: 3 * (n + 1)].reshape(n + 1, 3).copy()  # CasADi vec() is column-major: x_k contiguous
         states[:, :2] += self._centre
-        return Plan(states, flat[3 * (n + 1) :].copy(), now, bool(stats["success"]), str(stats["return_status"]))
+        success, status = bool(stats["success"]), str(stats["return_status"])
+        return Plan(states, flat[3 * (n + 1) :].copy(), now, success, status, (solution["lam_x"], solution["lam_g"]))
 
-    def _shifted(self, local: np.ndarray, now: float) -> tuple[np.ndarray, np.ndarray]:
+    def _first_step_infeasible(self, local: np.ndarray) -> bool:
+        """No ω_0 meets the first obstacle constraint g_0 ≥ 0, so the NLP has no solution.
+
+        g_0 depends on x_0 (given) and p_1 = RK4(x_0, ω_0) only, and p_1 moves by at most
+        v·ω_max·dt²/2 as ω_0 sweeps [−ω_max, ω_max] (an arc's sagitta, 2.5 mm at the paper's
+        numbers), so every p_1 lies within v·ω_max·dt²/4 of the one for −ω_max, 0 or ω_max. g_0
+        changes at most SDF_LIPSCHITZ times as much as p_1 (it holds d̂(p_1) with coefficient 1),
+        so g_0 < −(that bound + 1 mm) at all three rules out every ω_0, with a millimetre to
+        spare for IPOPT's constraint tolerance."""
+        omega = self.dynamics.max_turn_rate
+        turns = np.array([-omega, 0.0, omega])
+        x0 = np.repeat(local[:, None], 3, axis=1)  # (3 states, 3 turns)
+        positions = np.stack([x0[:2, 0], *self._rk4(x0, turns, np.stack, np.cos, np.sin)[:2].T])  # (4, 2)
+        h, _ = bilinear(self._field, -0.5 * self.resolution * np.array(self.cells), self.resolution, positions)
+        h = h - self.settings.margin
+        first = np.array([self.obstacle_constraints([h[0], h[k]])[0] for k in (1, 2, 3)])
+        spread = self.dynamics.speed * omega * self.settings.step**2 / 4
+        return bool(np.all(first < -(SDF_LIPSCHITZ * spread + 1e-3)))
+
+    def _screened(self, local: np.ndarray, now: float) -> Plan:
+        """The failed plan of a screened replan: straight ahead (never used: it is a failure)."""
+        states, controls = self._arc(local, 0.0)
+        states[:, :2] += self._centre
+        return Plan(states, controls, now, False, SCREENED)
+
+    def _shifted(self, local: np.ndarray, now: float) -> Guess:
         """(N+1, 3) states and (N,) controls, local frame: the last plan read from `now` on."""
         assert self._plan is not None
         s = self.settings
@@ -260,7 +335,7 @@ class SDFMPC:
         states[0] = local
         return states, np.array([self._plan.control_at(t, s.step) for t in times[:-1]])
 
-    def _arc(self, local: np.ndarray, omega: float) -> tuple[np.ndarray, np.ndarray]:
+    def _arc(self, local: np.ndarray, omega: float) -> Guess:
         """The exact Dubins rollout at constant ω from `local` (a straight line at ω = 0)."""
         s = self.settings
         t = s.step * np.arange(s.horizon + 1)
@@ -282,6 +357,7 @@ class SDFMPC:
             "solves": len(seconds),
             "fallbacks": self.fallbacks,
             "timeouts": self.timeouts,
+            "screened": self.screened,
             "solve_ms_mean": float(seconds.mean() * 1e3) if len(seconds) else 0.0,
             "solve_ms_p99": float(np.percentile(seconds, 99) * 1e3) if len(seconds) else 0.0,
             "solve_ms_max": float(seconds.max() * 1e3) if len(seconds) else 0.0,
