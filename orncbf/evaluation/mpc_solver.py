@@ -51,8 +51,9 @@ class SolverOptions:
             return cls()
         raise ValueError(f"mpc solver preset {name!r} is not one of {', '.join(PRESETS)}")
 
-    def ipopt(self, max_solve_s: float, max_iter: int) -> dict[str, Any]:
-        """CasADi nlpsol options for IPOPT, silent, within the replan's CPU budget."""
+    def ipopt(self, max_solve_s: float, max_iter: int, warm: bool = False) -> dict[str, Any]:
+        """CasADi nlpsol options for IPOPT, silent, within the replan's CPU budget; `warm`: for a
+        solve from given multipliers (a cold guess keeps IPOPT's own start)."""
         options: dict[str, Any] = {
             "print_time": False,
             "ipopt.print_level": 0,
@@ -60,7 +61,7 @@ class SolverOptions:
             "ipopt.max_cpu_time": max_solve_s,
             "ipopt.max_iter": max_iter,
         }
-        if self.warm_multipliers:  # start at the given point and multipliers, near the barrier's end
+        if warm and self.warm_multipliers:  # start at the given point and multipliers, near the barrier's end
             options["ipopt.warm_start_init_point"] = "yes"
             options["ipopt.warm_start_bound_push"] = 1e-6
             options["ipopt.warm_start_mult_bound_push"] = 1e-6

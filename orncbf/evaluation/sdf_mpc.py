@@ -119,7 +119,7 @@ class SDFMPC:
         self.resolution = float(resolution)
         self.ticks_per_replan = max(1, round(control_rate / settings.rate_hz))
         self.tick_seconds = 1.0 / control_rate
-        self._solver, self._bounds = self._build()
+        self._solvers, self._bounds = self._build()
         self._field = np.zeros(self.cells)
         self._values = np.zeros(self.cells[0] * self.cells[1])
         self._centre = np.zeros(2)
@@ -155,7 +155,9 @@ class SDFMPC:
         k4 = rate(x + dt * k3)
         return x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
 
-    def _build(self) -> tuple[Any, dict[str, Any]]:
+    def _build(self) -> tuple[dict[bool, Any], dict[str, Any]]:
+        """IPOPT on the NLP, by whether a solve starts from given multipliers (`SolverOptions.ipopt`),
+        and the bounds."""
         import casadi as ca
 
         s = self.settings
@@ -177,10 +179,12 @@ class SDFMPC:
         sdf = self._sdf(ca)
         obstacles = self.obstacle_constraints([sdf(states[0:2, k], values) - s.margin for k in range(n + 1)])
         constraints = ca.vertcat(*dynamics_gaps, *obstacles)
-        options = s.solver.ipopt(s.max_solve_s, s.max_iter)
         variables = ca.vertcat(ca.vec(states), controls)
         problem: dict[str, Any] = {"x": variables, "p": parameters, "f": cost, "g": constraints}
-        solver = ca.nlpsol(self.name, "ipopt", problem, options)
+        solvers = {
+            warm: ca.nlpsol(self.name, "ipopt", problem, s.solver.ipopt(s.max_solve_s, s.max_iter, warm))
+            for warm in ((False, True) if s.solver.warm_multipliers else (False,))
+        }
         omega = self.dynamics.max_turn_rate
         gaps, count = 3 * (n + 1), len(obstacles)
         bounds = {
@@ -189,7 +193,7 @@ class SDFMPC:
             "lbg": np.zeros(gaps + count),
             "ubg": np.concatenate([np.zeros(gaps), np.full(count, np.inf)]),
         }
-        return solver, {name: ca.DM(bound) for name, bound in bounds.items()}  # converted once, not per solve
+        return solvers, {name: ca.DM(bound) for name, bound in bounds.items()}  # converted once, not per solve
 
     # --- the loop's side --------------------------------------------------------------
 
@@ -290,8 +294,9 @@ class SDFMPC:
     def _attempt(self, guess: Guess, multipliers: Any, parameters: Any, now: float) -> Plan:
         n = self.settings.horizon
         start = {} if multipliers is None else {"lam_x0": multipliers[0], "lam_g0": multipliers[1]}
-        solution = self._solver(x0=np.concatenate([guess[0].ravel(), guess[1]]), p=parameters, **self._bounds, **start)
-        stats = self._solver.stats()
+        solver = self._solvers[multipliers is not None]
+        solution = solver(x0=np.concatenate([guess[0].ravel(), guess[1]]), p=parameters, **self._bounds, **start)
+        stats = solver.stats()
         flat = np.asarray(solution["x"]).ravel()
         states = flat[: 3 * (n + 1)].reshape(n + 1, 3).copy()  # CasADi vec() is column-major: x_k contiguous
         states[:, :2] += self._centre
