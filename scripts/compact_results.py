@@ -14,7 +14,7 @@ import json
 import sys
 from pathlib import Path
 
-KEPT_RECORD = ("outcome", "time_s", "min_clearance_m", "h_min")
+KEPT_RECORD = ("outcome", "time_s", "min_clearance_m", "h_min", "mpc")  # mpc: the planner's solve counts and times
 
 
 def compact(document: dict) -> dict:
