@@ -73,7 +73,7 @@ def write_outputs(
     if sweep_points(filters):  # methods with an MPC planner: the horizon sweep
         sweep = f"# {spec.name}: MPC horizon sweep\n\n" + sweep_markdown(ordered, table, filters)
         (out / "horizon_sweep.md").write_text(sweep)
-        title = f"{spec.name}: success rate against horizon (95% CI)"
+        title = f"{spec.name}: collision and success rate against horizon (95% CI)"
         plot_success_vs_horizon(figures / "success_vs_horizon.png", table, filters, title=title)
     plot_outcomes(figures / "outcomes.png", table, filters, title=f"{spec.name}: outcomes")
     dynamics = make_dynamics(spec.dynamics.name, dict(spec.dynamics.parameters))

@@ -56,7 +56,9 @@ def test_the_horizon_sweep_runs_every_method_at_every_horizon_on_the_same_scenar
     assert all(r["record"]["h_min"] is not None for r in orn)  # the learned filter ran over the planner
     assert all(r["record"]["h_min"] is None for r in runs if not r["filter"].startswith("orn+"))
     sweep = (out / "horizon_sweep.md").read_text()
-    assert sweep.count("\n| hall | 3 |") == 3 + 3 and sweep.count("\n| hall | 6 |") == 3 + 3  # rows + pairs
+    # rows, then the pairs twice: collision-free runs, then successes
+    assert sweep.count("\n| hall | 3 |") == 3 + 3 + 3 and sweep.count("\n| hall | 6 |") == 3 + 3 + 3
+    assert sweep.index("collision [95% CI]") < sweep.index("Paired collision-free") < sweep.index("Paired successes")
     with Image.open(out / "figures" / "success_vs_horizon.png") as figure:
         assert figure.size[0] > 300
 
