@@ -364,7 +364,7 @@ class CBFModel(nn.Module):
         self, sdf_one: Any, origin: Any, resolution: float, state_names: Any, margin: float = 0.0
     ) -> dict[str, Any]:
         """The JSON-able main network for one observation d̄ (H, W), as the runtime consumes it;
-        the runtime returns h − `margin` (the checkpoint's calibrated δ ≥ 0, `schemas.margin`)."""
+        the runtime returns h − `margin` (the checkpoint's calibrated δ ≥ 0, `orncbf.checkpoints.margin`)."""
         spec = self.config.main
         if not 0 <= margin < math.inf:
             raise ModelConfigError(f"margin = {margin!r} must be a finite number >= 0 (metres subtracted from h)")

@@ -24,8 +24,8 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Discriminator, Field, Tag
 
+from orncbf.checkpoints.margin import SafetyMargin
 from orncbf.runtime.payload_format import Activation, Output, PayloadFormat
-from schemas.margin import SafetyMargin
 
 UnknownCells = Literal["occupied", "free", "reject"]
 MAX_CELLS_PER_SIDE = 2048
@@ -254,6 +254,9 @@ class Limits(_Response):
 
 
 class ModelInfo(_Response):
+    # `margin` is the library's dataclass itself; its descriptions are the docstrings under its fields.
+    model_config = ConfigDict(extra="allow", use_attribute_docstrings=True)
+
     checkpoint: CheckpointInfo
     variant: Literal["orn", "on"]
     margin: SafetyMargin | None = Field(

@@ -7,7 +7,7 @@
      "observation": {shape: [nx, ny], resolution, origin, convention}, "sdf": {the SDF convention},
      "dataset": {uri, spec_hash, samples, train_samples, validation_samples, split: {by, val_fraction, seed}} | null,
      "train_spec": {the train spec} | null, "epoch": int | null, "metrics": {the epoch's record},
-     "margin": {the calibrated δ, `schemas.margin`}            optional: absent means δ = 0
+     "margin": {the calibrated δ, `margin.SafetyMargin`}       optional: absent means δ = 0
      "untrained": true, "seed": int                             untrained checkpoints only
      "package_versions": {...}, "created": ISO 8601 time,
      "files": {name: {sha256, bytes}}, "manifest_sha256": sha256 of the canonical JSON without this key}
@@ -33,6 +33,7 @@ from dataclasses import dataclass, field, fields, replace
 from typing import Any
 
 from orncbf.checkpoints.format import FORMAT, WEIGHTS, CheckpointError, canonical_json, sha256
+from orncbf.checkpoints.margin import SafetyMargin, manifest_margin
 from orncbf.checkpoints.records import (
     DatasetRecord,
     FileRecord,
@@ -43,7 +44,6 @@ from orncbf.checkpoints.records import (
     mapping,
 )
 from orncbf.model import ModelConfig, ModelConfigError
-from schemas.margin import MarginError, SafetyMargin, manifest_margin
 
 READABLE_FORMATS = (FORMAT,)
 _RECORDED = ("dynamics", "grid", "observation", "sdf", "dataset", "train_spec", "epoch", "metrics", "margin")
@@ -80,7 +80,7 @@ class TrainingRecord:
             "metrics": copy.deepcopy(dict(self.metrics)),
         }
         if self.margin is not None:
-            record["margin"] = self.margin.model_dump(mode="json")
+            record["margin"] = self.margin.to_dict()
         if self.untrained:
             record["untrained"] = True
         if self.seed is not None:
@@ -161,10 +161,6 @@ class CheckpointManifest(TrainingRecord):
         variant = record.get("variant", model.variant)
         if variant != model.variant:
             raise ManifestError(f"variant = {variant!r:.40} is not the model's variant {model.variant!r}")
-        try:
-            margin = manifest_margin(record)
-        except MarginError as error:
-            raise ManifestError(str(error)) from None
         train_spec = record.get("train_spec")
         epoch, seed, created = record.get("epoch"), record.get("seed"), record.get("created")
         untrained = record.get("untrained", False)
@@ -182,7 +178,7 @@ class CheckpointManifest(TrainingRecord):
             train_spec=None if train_spec is None else dict(mapping(train_spec, "train_spec", "the train spec")),
             epoch=None if epoch is None else integer(epoch, "epoch", minimum=0),
             metrics=dict(mapping(record.get("metrics", {}), "metrics", "the epoch's metrics")),
-            margin=margin,
+            margin=manifest_margin(record),
             untrained=untrained,
             seed=None if seed is None else integer(seed, "seed"),
             extra={key: value for key, value in record.items() if key not in KNOWN_KEYS},

@@ -19,13 +19,13 @@ from pathlib import Path
 
 from orncbf.checkpoints.format import MANIFEST, PREVIOUS_SUFFIX, WEIGHTS, CheckpointError, json_bytes, sha256
 from orncbf.checkpoints.manifest import CheckpointManifest, TrainingRecord
+from orncbf.checkpoints.margin import SafetyMargin
 from orncbf.checkpoints.read import read_manifest
 from orncbf.checkpoints.records import FileRecord
 from orncbf.checkpoints.training_state import TrainingState, training_state_files
 from orncbf.checkpoints.weights import non_finite_tensors, tensor_bytes
 from orncbf.model import CBFModel
 from orncbf.provenance import installed_versions
-from schemas.margin import SafetyMargin
 
 STAGING_PREFIX = ".{name}.tmp-"  # + 8 hex digits: where a write is assembled before its rename
 RECORDED_PACKAGES = ("orncbf", "torch", "numpy", "safetensors", "scipy", "jax", "hj_reachability", "zarr")

@@ -14,6 +14,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Protocol
 
+from orncbf.checkpoints.margin import SafetyMargin, manifest_margin
 from orncbf.checkpoints.records import DynamicsRecord, ObservationRecord
 from orncbf.dynamics import ControlAffineDynamics
 from orncbf.evaluation.robot_centred import RobotCentredFilter
@@ -24,7 +25,6 @@ from orncbf.sim import Observation
 if TYPE_CHECKING:
     from orncbf.checkpoints.manifest import CheckpointManifest
     from schemas.evaluation import EvaluationSpec
-    from schemas.margin import SafetyMargin
 
 
 @dataclass(frozen=True)
@@ -58,8 +58,6 @@ class LearnedModel:
     @classmethod
     def from_model_info(cls, info: Mapping[str, Any]) -> LearnedModel:
         """From the JSON of the server's `GET /v1/model` (`schemas.serving.ModelInfo`)."""
-        from schemas.margin import manifest_margin
-
         dynamics = DynamicsRecord.from_dict(info.get("dynamics"))
         observation = ObservationRecord.from_dict(info.get("observation"))
         return cls(str(info.get("variant")), dynamics, observation, manifest_margin(info))

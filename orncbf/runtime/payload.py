@@ -12,7 +12,7 @@ consumes it as is:
      "sdf": {"values": (H, W) nested lists indexed [ix, iy], "resolution": r, "origin": [x0, y0]},
      "margin": δ}                                                          # optional, metres, default 0
 
-The runtime returns h − δ (the checkpoint's calibrated safety margin, `schemas.margin`);
+The runtime returns h − δ (the checkpoint's calibrated safety margin, `orncbf.checkpoints.margin`);
 δ ≥ 0 keeps the ORN guarantee, h − δ ≤ d̂ − softplus(z) ≤ d̂, and ∇h is unchanged.
 
 Keys beyond these (a checkpoint id, say) are ignored, so a server response can be

@@ -32,12 +32,12 @@ import torch
 from orncbf.checkpoints.format import WEIGHTS, CheckpointError
 from orncbf.checkpoints.load import load_checkpoint
 from orncbf.checkpoints.manifest import CheckpointManifest
+from orncbf.checkpoints.margin import MarginSamples, SafetyMargin, Split
 from orncbf.checkpoints.read import read_manifest
 from orncbf.checkpoints.write import update_manifest
 from orncbf.model import CBFModel
 from orncbf.training.batches import BatchSource, prefetch
 from orncbf.training.geometry import DatasetGeometry
-from schemas.margin import MarginSamples, SafetyMargin, Split
 
 if TYPE_CHECKING:
     from orncbf.store import DatasetReader

@@ -38,8 +38,8 @@ from orncbf.training.loop import NonFiniteLossError, StepConfig, epoch_record, t
 from orncbf.training.schedule import learning_rate, make_adam, set_learning_rate
 
 if TYPE_CHECKING:
+    from orncbf.checkpoints.margin import SafetyMargin
     from orncbf.store import DatasetReader
-    from schemas.margin import SafetyMargin
     from schemas.train import TrainSpec
 
 BEST, LAST = "best", "last"

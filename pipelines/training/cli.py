@@ -90,7 +90,7 @@ def _print_result(out: Path, records: list[dict[str, Any]]) -> None:
     best = min(scored, key=lambda r: r["val_loss"]) if scored else None
     try:
         calibrated = read_manifest(out / "best")[1].margin
-        margin = None if calibrated is None else calibrated.model_dump(mode="json")
+        margin = None if calibrated is None else calibrated.to_dict()
     except CheckpointError:
         margin = None
     print(

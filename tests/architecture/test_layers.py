@@ -33,12 +33,7 @@ ROBOT_SIDE = ("orncbf.runtime", "orncbf.dynamics", "orncbf.interpolation", "ornc
 ROBOT_THIRD_PARTY = {"numpy", "httpx"}  # httpx: orncbf.client alone (`orncbf[client]`)
 
 # (importing module, imported module) -> why it is still here
-KNOWN_UPWARD = {
-    ("orncbf.training.calibration", "schemas.margin"): "part A: the margin record of the checkpoint manifest",
-    ("orncbf.evaluation.learned", "schemas.margin"): "part A: a server's /v1/model margin, read as the manifest's",
-    ("orncbf.checkpoints.manifest", "schemas.margin"): "part A: the manifest's margin record is schemas' SafetyMargin",
-    ("orncbf.checkpoints.write", "schemas.margin"): "part A: the writer validates the margin record with it",
-}
+KNOWN_UPWARD: dict[tuple[str, str], str] = {}
 KNOWN_CYCLE_EDGES: dict[tuple[str, str], str] = {}
 
 
@@ -153,7 +148,7 @@ if TYPE_CHECKING:
 
 def later():
     from pipelines.datagen import cli
-    from schemas.margin import SafetyMargin
+    from schemas.serving import ModelInfo
 
     return importlib.import_module("services.model_server.cli")
 """
@@ -167,6 +162,6 @@ def test_the_scan_sees_relative_lazy_type_only_and_string_imports():
         ("orncbf.sdf", False, False): True,
         ("schemas.train", True, False): True,  # a type hint
         ("pipelines.datagen.cli", False, False): False,  # lazy
-        ("schemas.margin", False, False): False,  # lazy, at run time
+        ("schemas.serving", False, False): False,  # lazy, at run time
         ("services.model_server.cli", False, True): False,  # importlib, by string
     }

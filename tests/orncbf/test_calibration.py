@@ -8,6 +8,7 @@ import pytest
 import torch
 from scipy.stats import binom
 
+from orncbf.checkpoints.margin import MarginError, manifest_margin
 from orncbf.model import CBFModel
 from orncbf.store import DatasetReader
 from orncbf.training import DatasetGeometry, model_config
@@ -17,7 +18,6 @@ from orncbf.training.calibration import (
     clopper_pearson_upper,
     fit_margin,
 )
-from schemas.margin import MarginError, manifest_margin
 from schemas.train import parse_train_spec
 from tests.orncbf.training_stores import cached_training_store, tiny_spec
 
@@ -117,8 +117,12 @@ def test_a_manifest_margin_must_be_a_certificate():
     for change, message in (
         ({"upper_bound": 0.02}, "upper_bound = 0.02 exceeds epsilon = 0.01"),
         ({"false_safe": 501}, "false_safe = 501 must be <= nodes = 500"),
-        ({"delta": math.inf}, "delta: Input should be a finite number"),
-        ({"margin": 1}, r"margin: unknown field; accepted: \['confidence', 'costmaps', 'delta'"),
+        ({"delta": math.inf}, "margin.delta = inf must be a finite number"),
+        ({"delta": -0.1}, r"margin.delta = -0.1 must be >= 0"),
+        ({"epsilon": 1.0}, r"margin.epsilon = 1.0 must lie strictly between 0 and 1"),
+        ({"nodes": 2.5}, r"margin.nodes = 2.5 must be an int"),
+        ({"samples": {"store": "s", "split": "train", "observations": 24}}, r"margin.samples.split = 'train' must be"),
+        ({"margin": 1}, r"margin: unknown field 'margin'; accepted: \['confidence', 'costmaps', 'delta'"),
     ):
         with pytest.raises(MarginError, match=message):
             manifest_margin({"margin": {**good, **change}})

@@ -16,12 +16,12 @@ import torch
 from orncbf.checkpoints.format import MANIFEST, WEIGHTS, CheckpointError, json_bytes, sha256
 from orncbf.checkpoints.load import load_checkpoint
 from orncbf.checkpoints.manifest import CheckpointManifest, manifest_sha256, parse_manifest
+from orncbf.checkpoints.margin import MarginSamples, SafetyMargin
 from orncbf.checkpoints.read import read_manifest
 from orncbf.checkpoints.records import ManifestError
 from orncbf.checkpoints.weights import tensor_bytes
 from orncbf.checkpoints.write import update_manifest
 from orncbf.model import CBFModel, HyperNetworkConfig, ModelConfig
-from schemas.margin import MarginSamples, SafetyMargin
 from tests.orncbf.untrained_checkpoints import untrained_geometry, write_untrained_checkpoint
 
 REPO = Path(__file__).resolve().parents[2]

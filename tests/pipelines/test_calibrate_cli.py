@@ -11,13 +11,13 @@ import torch
 
 from orncbf.checkpoints.format import WEIGHTS
 from orncbf.checkpoints.load import load_checkpoint
+from orncbf.checkpoints.margin import SafetyMargin
 from orncbf.checkpoints.read import read_manifest
 from orncbf.checkpoints.write import write_checkpoint
 from orncbf.store import DatasetReader
 from orncbf.training.calibration import calibrate, unsafe_node_values
 from orncbf.training.geometry import DatasetGeometry
 from orncbf_cli.main import main
-from schemas.margin import SafetyMargin
 from tests.orncbf.training_stores import cached_training_store, tiny_spec
 
 torch.set_num_threads(1)
@@ -60,7 +60,7 @@ def test_train_calibrates_best_and_last_on_the_validation_split(trained, store):
         h = unsafe_node_values(checkpoint.model, reader, validation, DatasetGeometry.from_reader(reader))
         assert margin.nodes == h.size and margin.false_safe == int((h - margin.delta > 0).sum())
     best_margin = read_manifest(out / "best")[1].margin
-    assert best_margin is not None and printed["margin"] == best_margin.model_dump(mode="json")
+    assert best_margin is not None and printed["margin"] == best_margin.to_dict()
 
 
 def test_train_without_calibration_writes_no_margin(store, tmp_path):

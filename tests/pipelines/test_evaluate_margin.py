@@ -6,9 +6,9 @@ import json
 import pytest
 import ray
 
+from orncbf.checkpoints.margin import MarginSamples, SafetyMargin
 from orncbf.checkpoints.write import update_manifest
 from orncbf_cli.main import main
-from schemas.margin import MarginSamples, SafetyMargin
 from tests.orncbf.evaluation_checkpoints import small_checkpoint
 
 SPEC = {

@@ -10,6 +10,7 @@ import torch
 
 from orncbf.checkpoints.load import load_checkpoint
 from orncbf.checkpoints.manifest import manifest_sha256
+from orncbf.checkpoints.margin import MarginSamples, SafetyMargin
 from orncbf.checkpoints.write import update_manifest
 from orncbf.client import ModelClient
 from orncbf.dynamics import make_dynamics
@@ -17,7 +18,6 @@ from orncbf.evaluation.learned import ModelPayloads
 from orncbf.runtime import MainNetwork
 from orncbf.sdf import signed_distance
 from orncbf.sim import Observation
-from schemas.margin import MarginSamples, SafetyMargin
 from tests.orncbf.runtime_payloads import random_states
 from tests.services.servers import REPOSITORY, RESOLUTION, SHAPE, ServerProcess, orncbf_command, small_checkpoint
 
@@ -71,7 +71,7 @@ def test_the_margin_goes_from_the_manifest_through_the_server_into_the_runtime(s
         info = client.model_info()
         payload = client.weights_payload(occupancy, RESOLUTION)
         evaluated_h, evaluated_gradient = client.evaluate(occupancy, states, RESOLUTION)
-    assert SafetyMargin.model_validate(info["margin"]) == MARGIN
+    assert SafetyMargin.from_dict(info["margin"]) == MARGIN
     assert payload["margin"] == MARGIN.delta
     network = MainNetwork.from_payload(payload)
     h, gradient = network.value_and_gradient(states)
@@ -98,7 +98,7 @@ def test_the_margin_goes_from_the_manifest_through_the_server_into_the_runtime(s
 def test_serving_a_checkpoint_with_a_bad_margin_exits_2_in_one_line(tmp_path):
     checkpoint = small_checkpoint(tmp_path / "bad")
     manifest = json.loads((checkpoint / "manifest.json").read_text())  # a margin no writer would write
-    manifest["margin"] = {**MARGIN.model_dump(mode="json"), "delta": -0.1}
+    manifest["margin"] = {**MARGIN.to_dict(), "delta": -0.1}
     manifest["manifest_sha256"] = manifest_sha256(manifest)
     (checkpoint / "manifest.json").write_text(json.dumps(manifest))
     command = orncbf_command("serve", "--checkpoint", checkpoint, "--port", "0")
@@ -106,4 +106,4 @@ def test_serving_a_checkpoint_with_a_bad_margin_exits_2_in_one_line(tmp_path):
     assert done.returncode == 2
     error = done.stderr.strip()
     assert len(error.splitlines()) == 1
-    assert "bad margin (delta: Input should be greater than or equal to 0 (got -0.1))" in error
+    assert "bad margin (margin.delta = -0.1 must be >= 0)" in error
