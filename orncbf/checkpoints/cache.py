@@ -9,6 +9,10 @@ folder inside it. A symbolic link is refused in either place.
 A fetch downloads into a staging sibling and swaps it in only once verified
 (`swap_in`), so the last verified copy survives a failed fetch; staging left by a killed
 fetch is swept first (`sweep`).
+
+Which directory is the caller's to say (`fetch_checkpoint(uri, cache_dir)`): the library
+reads no environment. The server resolves its default at its edge, in its settings
+(`services.model_server.settings`: `ORNCBF_CHECKPOINT_CACHE`, else the XDG cache home).
 """
 
 from __future__ import annotations
@@ -23,12 +27,6 @@ from orncbf.checkpoints.format import CheckpointError
 
 STAGING_MARK = ".partial-"
 RETIRED_MARK = ".retired-"
-
-
-def default_cache_directory() -> Path:
-    """$XDG_CACHE_HOME/orncbf/checkpoints, else ~/.cache/orncbf/checkpoints."""
-    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-    return Path(base) / "orncbf" / "checkpoints"
 
 
 def private_directory(path: str | os.PathLike[str]) -> Path:

@@ -11,15 +11,22 @@ probes and scrapers); on a host other than loopback it is required, unless
 from __future__ import annotations
 
 import ipaddress
+import os
 from pathlib import Path
 
 from pydantic import Field, SecretStr, field_validator, model_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
-from orncbf.checkpoints.cache import default_cache_directory
 from orncbf.checkpoints.format import CheckpointError
 from orncbf.checkpoints.trust import check_pin
 from schemas.serving import MAX_BATCH, MAX_STATES, UnknownCells
+
+
+def default_cache_directory() -> Path:
+    """$XDG_CACHE_HOME/orncbf/checkpoints, else ~/.cache/orncbf/checkpoints: the XDG base
+    directory convention, read here, at the edge, like every other setting."""
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "orncbf" / "checkpoints"
 
 
 class ServerSettings(BaseSettings):

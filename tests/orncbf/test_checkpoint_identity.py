@@ -194,3 +194,13 @@ def test_writes_and_fetches_sweep_stale_staging_directories(checkpoints, tmp_pat
     leftover.mkdir()
     fetch_checkpoint(f"{served.url}/runs/best", tmp_path / "cache", allow_http=True)
     assert not leftover.exists()
+
+
+def test_the_default_cache_follows_the_xdg_cache_home_resolved_at_the_server_s_edge(monkeypatch, tmp_path):
+    from services.model_server.settings import ServerSettings
+
+    monkeypatch.delenv("ORNCBF_CHECKPOINT_CACHE", raising=False)
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
+    assert ServerSettings().checkpoint_cache == tmp_path / "xdg" / "orncbf" / "checkpoints"
+    monkeypatch.setenv("ORNCBF_CHECKPOINT_CACHE", str(tmp_path / "mine"))
+    assert ServerSettings().checkpoint_cache == tmp_path / "mine"
