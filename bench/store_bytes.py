@@ -99,20 +99,25 @@ def main() -> None:
         }
     total_stored = sum(stored.values()) / n
     total_raw = sum(r["raw_float32_B_per_sample"] for r in rows.values())
-    print(json.dumps({
-        "dynamics": args.dynamics,
-        "grid": list(shape),
-        "resolution": resolution,
-        "samples": n,
-        "converged": int(arrays["converged"].sum()),
-        "solve_seconds": round(solve_seconds, 1),
-        "fields": rows,
-        "total": {
-            "stored_B_per_sample": round(total_stored, 1),
-            "raw_float32_B_per_sample": total_raw,
-            "ratio_vs_float32": round(total_raw / total_stored, 2),
-        },
-    }, indent=2))
+    print(
+        json.dumps(
+            {
+                "dynamics": args.dynamics,
+                "grid": list(shape),
+                "resolution": resolution,
+                "samples": n,
+                "converged": int(arrays["converged"].sum()),
+                "solve_seconds": round(solve_seconds, 1),
+                "fields": rows,
+                "total": {
+                    "stored_B_per_sample": round(total_stored, 1),
+                    "raw_float32_B_per_sample": total_raw,
+                    "ratio_vs_float32": round(total_raw / total_stored, 2),
+                },
+            },
+            indent=2,
+        )
+    )
 
 
 if __name__ == "__main__":

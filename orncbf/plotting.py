@@ -59,9 +59,7 @@ def plot_value_slices(
     limit = float(np.nanmax(np.abs(value))) or 1.0
     for axis, fixed in zip(axes[0], slices, strict=True):
         index = nearest_slice_index(grid, fixed)
-        chosen = ", ".join(
-            f"{grid.state_names[a]}={grid.coordinates[a][index[a]]:.2f}" for a in range(2, grid.ndim)
-        )
+        chosen = ", ".join(f"{grid.state_names[a]}={grid.coordinates[a][index[a]]:.2f}" for a in range(2, grid.ndim))
         image = axis.imshow(value[index].T, origin="lower", extent=extent, cmap="RdBu", vmin=-limit, vmax=limit)
         axis.imshow(
             np.where(occupancy.T, 1.0, np.nan), origin="lower", extent=extent, cmap="Greys", vmin=0, vmax=1.5, alpha=0.8
@@ -95,9 +93,7 @@ def plot_training_curves(path: str | Path, records: list[dict[str, Any]], title:
     ]
     epochs = [r["epoch"] for r in records]
     decays = [
-        r["epoch"]
-        for previous, r in itertools.pairwise(records)
-        if r["learning_rate"] < previous["learning_rate"]
+        r["epoch"] for previous, r in itertools.pairwise(records) if r["learning_rate"] < previous["learning_rate"]
     ]
     figure, axes = plt.subplots(1, len(panels), figsize=(4.2 * len(panels), 3.6), squeeze=False)
     for axis, (label, names, log_scale) in zip(axes[0], panels, strict=True):

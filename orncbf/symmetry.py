@@ -39,9 +39,7 @@ NAMES: tuple[str, ...] = (
 _QUARTER_TURN = np.array([[0, -1], [1, 0]], dtype=np.int64)
 _MIRROR_X = np.array([[-1, 0], [0, 1]], dtype=np.int64)
 # Components of the planar vectors that the roles name; headings are angles.
-_VECTOR_ROLES: dict[str, tuple[str, str]] = {
-    "x": ("x", "y"), "y": ("x", "y"), "vx": ("vx", "vy"), "vy": ("vx", "vy")
-}
+_VECTOR_ROLES: dict[str, tuple[str, str]] = {"x": ("x", "y"), "y": ("x", "y"), "vx": ("vx", "vy"), "vy": ("vx", "vy")}
 
 
 class SymmetryError(ValueError):
@@ -121,9 +119,7 @@ def transform_states(dynamics: ControlAffineDynamics, states: np.ndarray, k: int
     """g·x for states (..., n): positions and velocities as vectors, headings wrapped to [−π, π)."""
     states = np.asarray(states)
     if states.shape[-1:] != (dynamics.state_dim,):
-        raise SymmetryError(
-            f"states.shape {states.shape} must end with {dynamics.name}'s {dynamics.state_dim} states"
-        )
+        raise SymmetryError(f"states.shape {states.shape} must end with {dynamics.name}'s {dynamics.state_dim} states")
     out = np.empty_like(states)
     roles = dynamics.symmetry_roles
     for i, action in enumerate(_dim_actions(roles, k)):

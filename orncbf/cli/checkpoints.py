@@ -1,12 +1,12 @@
 """`orncbf checkpoints pull|publish|list`: move verified checkpoints around.
 
-    pull URI --to DIR        download a checkpoint (path, https, fsspec; or a registry
-                             reference REGISTRY[#NAME[@VERSION|@sha256:ID]]) and verify it. DIR must
-                             be new or empty; manifest names that would land outside it are refused.
-                             --sha256 ID pins the checkpoint; plain http:// needs --allow-http.
-    publish CKPT --registry DIR --name NAME [--version V]
-                             copy a verified checkpoint into a registry folder and index it
-    list REGISTRY            print the registry's index (JSON)
+pull URI --to DIR        download a checkpoint (path, https, fsspec; or a registry
+                         reference REGISTRY[#NAME[@VERSION|@sha256:ID]]) and verify it. DIR must
+                         be new or empty; manifest names that would land outside it are refused.
+                         --sha256 ID pins the checkpoint; plain http:// needs --allow-http.
+publish CKPT --registry DIR --name NAME [--version V]
+                         copy a verified checkpoint into a registry folder and index it
+list REGISTRY            print the registry's index (JSON)
 """
 
 from __future__ import annotations

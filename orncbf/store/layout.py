@@ -260,9 +260,7 @@ class DatasetLayout:
             raise StoreError(f"state_names = {self.state_names} must be distinct")
         lengths = tuple(len(c) for c in self.patch_coordinates)
         if lengths != self.patch_shape:
-            raise StoreError(
-                f"patch_coordinates have {lengths} nodes per state but patch_shape = {self.patch_shape}"
-            )
+            raise StoreError(f"patch_coordinates have {lengths} nodes per state but patch_shape = {self.patch_shape}")
 
 
 def _check_sizes(name: str, sizes: Sequence[int], ndim: int) -> None:

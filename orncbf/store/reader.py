@@ -85,9 +85,7 @@ class DatasetReader:
     # --- samples -------------------------------------------------------------------
     def sample(self, position: int) -> Sample:
         batch = self.read([position])
-        return Sample(
-            batch["sdf"][0], batch["value"][0], int(batch["source_index"][0]), int(batch["transform"][0])
-        )
+        return Sample(batch["sdf"][0], batch["value"][0], int(batch["source_index"][0]), int(batch["transform"][0]))
 
     def read(
         self, positions: Sequence[int] | np.ndarray, fields: Sequence[str] = TRAINING_FIELDS
@@ -102,9 +100,7 @@ class DatasetReader:
             raise StoreError(f"positions must be a 1-D sequence of integers, got {positions.dtype} {positions.shape}")
         positions = positions.astype(np.int64, copy=False)
         if positions.size and (positions.min() < 0 or positions.max() >= len(self)):
-            raise IndexError(
-                f"positions {positions.min()}..{positions.max()} outside this reader's 0..{len(self) - 1}"
-            )
+            raise IndexError(f"positions {positions.min()}..{positions.max()} outside this reader's 0..{len(self) - 1}")
         known = {f.name for f in self.layout.fields}
         if unknown := sorted(set(fields) - known):
             raise StoreError(f"fields {unknown} are not stored; choose from {sorted(known)}")

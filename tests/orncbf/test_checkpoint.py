@@ -57,9 +57,7 @@ def trained_optimizer(model, steps=3):
 def checkpoint_dir(tmp_path):
     model = small_model()
     optimizer = trained_optimizer(model)
-    return write_checkpoint(
-        tmp_path / "last", model, RECORD, TrainingState(3, 1e-3, 0.5, optimizer.state_dict())
-    )
+    return write_checkpoint(tmp_path / "last", model, RECORD, TrainingState(3, 1e-3, 0.5, optimizer.state_dict()))
 
 
 @pytest.mark.parametrize("variant", ["orn", "on"])

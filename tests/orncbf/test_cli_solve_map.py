@@ -62,10 +62,14 @@ def test_pgm_images_are_read_like_png(tmp_path, capsys):
         (["--map", "{map}", "--centre", "0,0", "--size", "2.5", "--resolution", "0.2"], "--size / --resolution"),
         (["--map", "{map}", "--centre", "0,0", "--size", "-1"], "--size must be > 0 m"),
         (["--map", "{map}", "--occupancy", "{map}"], "not allowed with argument"),
-        (["--map", "{map}", "--centre", "0,0", "--size", "2.4", "--resolution", "0.2", "--param", "speed"],
-         "--param must be NAME=VALUE"),
-        (["--map", "{map}", "--centre", "0,0", "--size", "2.4", "--resolution", "0.2", "--param", "sped=1"],
-         "dynamics 'dubins_car' parameters {'sped': 1}"),
+        (
+            ["--map", "{map}", "--centre", "0,0", "--size", "2.4", "--resolution", "0.2", "--param", "speed"],
+            "--param must be NAME=VALUE",
+        ),
+        (
+            ["--map", "{map}", "--centre", "0,0", "--size", "2.4", "--resolution", "0.2", "--param", "sped=1"],
+            "dynamics 'dubins_car' parameters {'sped': 1}",
+        ),
     ],
 )
 def test_bad_map_arguments_give_one_line_and_exit_2(warehouse_like, tmp_path, capsys, arguments, message):

@@ -60,8 +60,14 @@ def wall_run(distance: float, h: float):
     world = World(rectangles=np.array([[distance, -5.0, distance + 0.5, 5.0]]))
     scenario = Scenario(world, np.array([0.0, 0.0, 0.0]), np.array([20.0, 0.0]), time_limit=20.0, goal_tolerance=0.3)
     trajectory = simulate(
-        scenario, DubinsCar(), straight, ReportsConstantH(h), Sensor(CELLS, RESOLUTION), filter_rate=50.0,
-        sensor_rate=5.0, keep_observations=True,
+        scenario,
+        DubinsCar(),
+        straight,
+        ReportsConstantH(h),
+        Sensor(CELLS, RESOLUTION),
+        filter_rate=50.0,
+        sensor_rate=5.0,
+        keep_observations=True,
     )
     return world, trajectory
 
@@ -94,8 +100,15 @@ def test_a_wall_first_seen_inside_the_turning_radius_is_too_late(oracle):
 def test_a_run_that_did_not_collide_is_refused(oracle):
     world = World()
     scenario = Scenario(world, np.array([0.0, 0.0, 0.0]), np.array([1.0, 0.0]), time_limit=5.0, goal_tolerance=0.3)
-    trajectory = simulate(scenario, DubinsCar(), straight, ReportsConstantH(1.0), Sensor(CELLS, RESOLUTION),
-                          filter_rate=50.0, keep_observations=True)
+    trajectory = simulate(
+        scenario,
+        DubinsCar(),
+        straight,
+        ReportsConstantH(1.0),
+        Sensor(CELLS, RESOLUTION),
+        filter_rate=50.0,
+        keep_observations=True,
+    )
     with pytest.raises(ValueError, match="ended reached, not in a collision"):
         diagnose(trajectory, world, oracle, set_name="s", index=0, filter_name="constant", dt=1 / 50)
 

@@ -108,9 +108,7 @@ def test_pull_and_fetch_from_a_registry_served_over_http(http_registry, checkpoi
 
 def test_cli_publish_list_and_pull(checkpoints, tmp_path):
     def orncbf(*args):
-        return subprocess.run(
-            [sys.executable, "-m", "orncbf_cli", *map(str, args)], capture_output=True, text=True
-        )
+        return subprocess.run([sys.executable, "-m", "orncbf_cli", *map(str, args)], capture_output=True, text=True)
 
     registry = tmp_path / "artifacts"
     done = orncbf("checkpoints", "publish", checkpoints[0], "--registry", registry, "--name", "smoke")

@@ -260,9 +260,7 @@ def test_shards_written_in_any_order_read_back_equal(tmp_path_factory, layout: D
     assert reader.shards == tuple(done)
     assert len(reader) == sum(len(layout.shard_costmaps_range(k)) * layout.augment_factor for k in done)
     status = store.status()
-    assert (status["shards_done"], status["samples_done"], status["complete"]) == (
-        len(done), len(reader), not unmarked
-    )
+    assert (status["shards_done"], status["samples_done"], status["complete"]) == (len(done), len(reader), not unmarked)
     assert store.completed_shards() == done
     assert store.pending_shards() == sorted(unmarked)
     assert_reads_back(reader, {k: written[k] for k in done})
@@ -319,8 +317,12 @@ def test_failures_are_recorded_until_the_shard_is_written(tmp_path) -> None:
     status = store.status()
     assert status["shards_done"] == 0 and not status["complete"]
     assert status["failures"] == [
-        {"shard": 1, "samples": [16, 32], "costmaps": [2, 4],
-         "error": "Traceback ...\nValueError: costmap 3 crashed the solver"},
+        {
+            "shard": 1,
+            "samples": [16, 32],
+            "costmaps": [2, 4],
+            "error": "Traceback ...\nValueError: costmap 3 crashed the solver",
+        },
         {"shard": 2, "samples": [32, 40], "costmaps": [4, 5], "error": "another"},
     ]
     assert len(DatasetReader(tmp_path / "d.zarr")) == 0
@@ -488,7 +490,10 @@ def test_batches_follow_the_requested_order_with_repeats(tmp_path) -> None:
     for name in ("sdf", "value", "converged"):
         np.testing.assert_array_equal(np.concatenate([b[name] for b in batches]), everything[name][positions])
     assert {name: a.shape for name, a in reader.read([]).items()} == {
-        "sdf": (0, 6, 5), "value": (0, 2, 2, 3), "source_index": (0,), "transform": (0,)
+        "sdf": (0, 6, 5),
+        "value": (0, 2, 2, 3),
+        "source_index": (0,),
+        "transform": (0,),
     }
     with pytest.raises(IndexError, match="outside this reader's 0..23"):
         reader.read([24])
@@ -573,7 +578,11 @@ def test_s3_round_trip(s3_endpoint) -> None:
         store.write_shard(k, arrays)
     store.record_shard_failure(1, "worker lost")
     assert store.status() | {"failures": None} == {
-        "shards_total": 3, "shards_done": 2, "samples_done": 24, "complete": False, "failures": None
+        "shards_total": 3,
+        "shards_done": 2,
+        "samples_done": 24,
+        "complete": False,
+        "failures": None,
     }
     assert [f["error"] for f in store.status()["failures"]] == ["worker lost"]
 

@@ -29,4 +29,3 @@ def test_weno3_equals_hj_on_every_axis(dynamics, shape, resolution, seed):
         scale = float(jnp.abs(hj_left[..., axis]).max())
         np.testing.assert_allclose(np.asarray(left), np.asarray(hj_left[..., axis]), atol=2e-6 * scale)
         np.testing.assert_allclose(np.asarray(right), np.asarray(hj_right[..., axis]), atol=2e-6 * scale)
-
