@@ -31,6 +31,7 @@ import resource
 import subprocess
 import sys
 import time
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -130,29 +131,53 @@ def augmented_samples(solver: Any, dynamics: Any, occupancy: Any, resolution: fl
     return len(samples), list(solved.values())
 
 
-def dubins_section(cpu: bool) -> dict[str, Any]:
+@dataclass(frozen=True)
+class CompiledSolver:
+    """One dynamics' solver set up for a section, its compile timed apart from the solves."""
+
+    device: str
+    dynamics: Any
+    grid: Any
+    plan: Any  # the augmentation plan: which transforms are solved, which derived
+    occupancies: list[Any]
+    solver: Any
+    compile_seconds: float
+
+
+def compiled_solver(name: str, size: dict[str, Any], costmaps: int, cpu: bool) -> CompiledSolver:
+    """`name`'s grid and augmentation plan, `costmaps` sampled costmaps, and a solver compiled on
+    a free grid (it converges in one window, so the time taken is the compile's)."""
     import numpy as np
     from solve_throughput import sample_costmaps
 
     from orncbf.dynamics import make_dynamics
     from orncbf.grid import StateGrid
     from orncbf.reachability import ReachabilitySolver, SolverSettings
-    from orncbf.sdf import signed_distance
-    from orncbf.symmetry import augmentation_plan, transform_costmap, transform_values
+    from orncbf.symmetry import augmentation_plan
 
-    size = sizes(cpu)["dubins"]
     device = jax_device(cpu)
-    dynamics = make_dynamics("dubins_car")
+    dynamics = make_dynamics(name)
     grid = StateGrid.for_costmap(dynamics, size["shape"], size["resolution"])
     plan = augmentation_plan(dynamics, grid)
-    elements = sorted({step.solve_element for step in plan})
-    count = max(size["costmaps"], size["batch"])
-    occupancies = sample_costmaps("dubins_car", count, size["shape"][0], size["resolution"], seed=0)
+    occupancies = sample_costmaps(name, costmaps, size["shape"][0], size["resolution"], seed=0)
     began = time.perf_counter()
     solver = ReachabilitySolver(dynamics, grid, SolverSettings(patch=size["patch"], max_time=size["max_time"]))
-    free = np.full(size["shape"][:2], 1.0, dtype=np.float32)  # converges in one window: compiles only
-    solver.solve(free)
-    compile_single = time.perf_counter() - began
+    solver.solve(np.full(size["shape"][:2], 1.0, dtype=np.float32))
+    return CompiledSolver(device, dynamics, grid, plan, occupancies, solver, time.perf_counter() - began)
+
+
+def dubins_section(cpu: bool) -> dict[str, Any]:
+    import numpy as np
+
+    from orncbf.sdf import signed_distance
+    from orncbf.symmetry import transform_costmap, transform_values
+
+    size = sizes(cpu)["dubins"]
+    bench = compiled_solver("dubins_car", size, max(size["costmaps"], size["batch"]), cpu)
+    dynamics, grid, plan, occupancies, solver = bench.dynamics, bench.grid, bench.plan, bench.occupancies, bench.solver
+    elements = sorted({step.solve_element for step in plan})
+    free = np.full(size["shape"][:2], 1.0, dtype=np.float32)
+    compile_single = bench.compile_seconds
 
     began = time.perf_counter()
     samples, singles = 0, []
@@ -176,7 +201,7 @@ def dubins_section(cpu: bool) -> dict[str, Any]:
         batched_samples += len([transform_values(dynamics, grid, solved[s.solve_element], s.derive_with) for s in plan])
     batched = (time.perf_counter() - began) / batched_samples
     return {
-        "device": device,
+        "device": bench.device,
         "dubins_grid": list(size["shape"]),
         "dubins_compile_seconds": compile_single,
         "dubins_batch_compile_seconds": compile_batch,
@@ -191,27 +216,13 @@ def dubins_section(cpu: bool) -> dict[str, Any]:
 
 
 def double_integrator_section(cpu: bool) -> dict[str, Any]:
-    import numpy as np
-    from solve_throughput import sample_costmaps
-
-    from orncbf.dynamics import make_dynamics
-    from orncbf.grid import StateGrid
-    from orncbf.reachability import ReachabilitySolver, SolverSettings
-    from orncbf.symmetry import augmentation_plan
-
     size = sizes(cpu)["double_integrator"]
-    device = jax_device(cpu)
-    dynamics = make_dynamics("double_integrator_2d")
-    grid = StateGrid.for_costmap(dynamics, size["shape"], size["resolution"])
-    plan = augmentation_plan(dynamics, grid)
-    occupancy = sample_costmaps("double_integrator_2d", 1, size["shape"][0], size["resolution"], seed=0)[0]
+    bench = compiled_solver("double_integrator_2d", size, 1, cpu)
+    device, plan, compile_seconds = bench.device, bench.plan, bench.compile_seconds
     began = time.perf_counter()
-    settings = SolverSettings(patch=size["patch"], max_time=size["max_time"])
-    solver = ReachabilitySolver(dynamics, grid, settings)
-    solver.solve(np.full(size["shape"][:2], 1.0, dtype=np.float32))  # compiles only
-    compile_seconds = time.perf_counter() - began
-    began = time.perf_counter()
-    samples, (result, *_) = augmented_samples(solver, dynamics, occupancy, size["resolution"], plan)
+    samples, (result, *_) = augmented_samples(
+        bench.solver, bench.dynamics, bench.occupancies[0], size["resolution"], plan
+    )
     per_sample = (time.perf_counter() - began) / samples
     return {
         "device": device,

@@ -23,7 +23,7 @@ from collections.abc import Mapping
 from dataclasses import asdict, dataclass, fields
 from typing import Any, Literal, TypeVar, get_args
 
-from orncbf.checkpoints.records import ManifestError, integer, mapping, number
+from orncbf.checkpoints.records import ManifestError, integer, mapping, number, optional_text, text
 
 Split = Literal["val", "all"]
 SPLITS: tuple[Split, ...] = get_args(Split)
@@ -55,11 +55,8 @@ class MarginSamples:
     @classmethod
     def from_dict(cls, value: Any, where: str = "margin.samples") -> MarginSamples:
         record = _fields_of(cls, value, where)
-        store, spec_hash = record.get("store"), record.get("spec_hash")
-        if not isinstance(store, str):
-            raise MarginError(f"{where}.store = {store!r:.80} must be the dataset store's URI")
-        if spec_hash is not None and not isinstance(spec_hash, str):
-            raise MarginError(f"{where}.spec_hash = {spec_hash!r:.80} must be a string or null")
+        store = text(record.get("store"), f"{where}.store", "the dataset store's URI")
+        spec_hash = optional_text(record.get("spec_hash"), f"{where}.spec_hash")
         observations = integer(record.get("observations"), f"{where}.observations")
         split = record.get("split")
         return _checked(where, cls, store=store, spec_hash=spec_hash, split=split, observations=observations)

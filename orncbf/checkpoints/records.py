@@ -32,9 +32,7 @@ class DynamicsRecord:
     @classmethod
     def from_dict(cls, value: Any, where: str = "dynamics") -> DynamicsRecord:
         record = mapping(value, where, "{name, parameters}")
-        name = record.get("name")
-        if not isinstance(name, str) or not name:
-            raise ManifestError(f"{where}.name = {name!r:.80} must be a dynamics name such as 'dubins_car'")
+        name = text(record.get("name"), f"{where}.name", "a dynamics name such as 'dubins_car'")
         parameters = record.get("parameters")
         return cls(name, {} if parameters is None else dict(mapping(parameters, f"{where}.parameters")))
 
@@ -181,12 +179,8 @@ class DatasetRecord:
     @classmethod
     def from_dict(cls, value: Any, where: str = "dataset") -> DatasetRecord:
         record = mapping(value, where, "{uri, spec_hash, samples, split, ...}")
-        uri = record.get("uri")
-        if not isinstance(uri, str) or not uri:
-            raise ManifestError(f"{where}.uri = {uri!r:.80} must be the store's URI")
-        spec_hash = record.get("spec_hash")
-        if spec_hash is not None and not isinstance(spec_hash, str):
-            raise ManifestError(f"{where}.spec_hash = {spec_hash!r:.80} must be a string or null")
+        uri = text(record.get("uri"), f"{where}.uri", "the store's URI")
+        spec_hash = optional_text(record.get("spec_hash"), f"{where}.spec_hash")
         counts = {
             key: None if record.get(key) is None else integer(record.get(key), f"{where}.{key}", minimum=0)
             for key in ("samples", "train_samples", "validation_samples")
@@ -248,6 +242,19 @@ def mapping(value: Any, where: str, expected: str = "an object") -> Mapping[str,
 def sequence(value: Any, where: str, expected: str) -> list[Any] | tuple[Any, ...]:
     if not isinstance(value, list | tuple):
         raise ManifestError(f"{where} = {value!r:.80} must be {expected}")
+    return value
+
+
+def text(value: Any, where: str, expected: str) -> str:
+    """A non-empty string."""
+    if not isinstance(value, str) or not value:
+        raise ManifestError(f"{where} = {value!r:.80} must be {expected}")
+    return value
+
+
+def optional_text(value: Any, where: str) -> str | None:
+    if value is not None and not isinstance(value, str):
+        raise ManifestError(f"{where} = {value!r:.80} must be a string or null")
     return value
 
 
