@@ -12,7 +12,7 @@ import json
 import math
 import os
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, get_args
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -21,14 +21,14 @@ from orncbf.costmaps.map_world import UNKNOWN_POLICIES, MapWorld
 from orncbf.dynamics import make_dynamics
 from orncbf.grid import StateGrid
 from orncbf.sdf import signed_distance
-from orncbf.solver_settings import SolverSettings
+from orncbf.solver_settings import ACCURACIES, SolverSettings
 
 if TYPE_CHECKING:
     from schemas.solver import SolverSpec
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from schemas.solver import Accuracy, SolverSpec  # the module itself stays importable without pydantic
+    from schemas.solver import SolverSpec  # the module itself stays importable without pydantic
 
     parser.add_argument("--dynamics", required=True, help="dubins_car, double_integrator_2d or package.module:Class")
     parser.add_argument(
@@ -50,7 +50,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--patch", default="16,16", help="central positional patch checked for convergence")
     for name, field in SolverSpec.model_fields.items():  # the job spec's `solver` options, as flags
         flag, default = "--" + name.replace("_", "-"), field.default
-        options: dict[str, Any] = {"choices": get_args(Accuracy)} if name == "accuracy" else {"type": float}
+        options: dict[str, Any] = {"choices": ACCURACIES} if name == "accuracy" else {"type": float}
         parser.add_argument(flag, help=f"{field.description} (default {default})", **options)
     parser.add_argument("--out", required=True, type=Path, help="output .npz")
     parser.add_argument("--plot", type=Path, help="also draw value slices with the zero level to this PNG")

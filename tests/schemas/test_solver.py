@@ -14,7 +14,8 @@ from schemas.evaluation import EvaluationSpecError, OracleSpec, parse_evaluation
 from schemas.solver import Accuracy, SolverSpec
 
 
-def test_solver_defaults_match_the_library() -> None:
+def test_solver_defaults_are_the_library_s() -> None:
+    # taken from the library's dataclass; this keeps a literal default from creeping back in
     library = SolverSettings()
     assert SolverSpec().model_dump() == {
         "accuracy": library.accuracy,
