@@ -30,8 +30,8 @@ import ray
 from pipelines.datagen.job import run_job
 from pipelines.datagen.plan import JobPlan
 from pipelines.datagen.validation import parse_spec
-from schemas.base import read_spec_file
 from schemas.datagen import JobSpec, WorkerSpec
+from schemas.spec_file import read_spec_file
 
 SPECS = Path(__file__).resolve().parents[1] / "specs"
 

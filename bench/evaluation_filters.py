@@ -17,8 +17,8 @@ import torch
 
 from orncbf.evaluation import Evaluation, LearnedSource, build_scenario
 from orncbf.sim import sensor_heading
-from schemas.base import read_spec_file
 from schemas.evaluation import parse_evaluation_spec
+from schemas.spec_file import read_spec_file
 
 torch.set_num_threads(1)
 PRESETS = {

@@ -41,8 +41,8 @@ from orncbf.evaluation.mpc_solver import PRESETS, SolverOptions
 from orncbf.evaluation.sdf_filters import observed_sdf
 from orncbf.evaluation.sdf_mpc import SCREENED, SDFMPC, Plan
 from orncbf.sim import Observation, Scenario, sensor_heading, simulate
-from schemas.base import read_spec_file
 from schemas.evaluation import EvaluationSpec, parse_evaluation_spec
+from schemas.spec_file import read_spec_file
 
 BUDGET_MS = 50.0  # one replan of a 20 Hz planner
 SPEC = Path("specs/evaluate/ground_robot_mpc_sweep.yaml")

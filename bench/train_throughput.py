@@ -60,8 +60,8 @@ def bench_store(cache: Path, costmaps: int) -> str:
     except StoreError:
         pass
     from pipelines.datagen.job import run_job
-    from schemas.base import read_spec_file
     from schemas.datagen import JobSpec
+    from schemas.spec_file import read_spec_file
 
     data = read_spec_file(REPO / "specs" / "dubins_tiny.yaml")
     data["name"] = f"dubins_tiny_{costmaps}"

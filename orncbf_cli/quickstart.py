@@ -131,7 +131,7 @@ def training_finished(train_dir: Path, spec_path: Path) -> bool:
     from orncbf.checkpoints.format import CheckpointError
     from orncbf.checkpoints.read import read_manifest
     from orncbf.training.run import unresumable_changes
-    from schemas.base import read_spec_file
+    from schemas.spec_file import read_spec_file
     from schemas.train import TrainSpecError, parse_train_spec
 
     if not (train_dir / "best").is_dir():

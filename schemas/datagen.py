@@ -19,11 +19,12 @@ from typing import Any, Literal
 
 from pydantic import Field, model_validator
 
-from schemas.base import SpecError, StrictModel
+from schemas.base import StrictModel
 from schemas.costmaps import CostmapSource, paper_forest, paper_warehouse
 from schemas.dynamics import BUILTIN_DYNAMICS, DynamicsSpec, with_default_robot
 from schemas.grid import PAPER_GRID_SHAPES, GridSpec
 from schemas.solver import SolverSpec
+from schemas.spec_file import SpecError
 
 # Fields that change no stored byte: a label, and how the work is scheduled (a shard's bytes
 # depend on the spec and its index alone). The dataset's identity leaves them out, so a

@@ -14,9 +14,10 @@ from typing import Annotated, Any, Literal
 
 from pydantic import Field, field_validator, model_validator
 
-from schemas.base import SpecError, StrictModel, validate_spec
+from schemas.base import StrictModel
 from schemas.dynamics import DynamicsSpec, with_default_robot
 from schemas.solver import SolverSpec
+from schemas.spec_file import SpecError, validate_spec
 
 DEFAULT_ROBOT = "double_integrator_2d"  # the paper's quadcopter experiment
 

@@ -15,7 +15,8 @@ from typing import Any, Literal
 
 from pydantic import Field, field_validator, model_validator
 
-from schemas.base import SpecError, StrictModel, validate_spec
+from schemas.base import StrictModel
+from schemas.spec_file import SpecError, validate_spec
 
 
 class TrainSpecError(SpecError):

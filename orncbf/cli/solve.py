@@ -81,7 +81,7 @@ def solver_options(args: argparse.Namespace) -> SolverSpec:
     """--accuracy, --tolerance, --window and --max-time (the defaults where not given), checked."""
     from pydantic import ValidationError
 
-    from schemas.base import describe_problems
+    from schemas.problems import describe_problems
     from schemas.solver import SolverSpec
 
     given = {name: getattr(args, name) for name in SolverSpec.model_fields if getattr(args, name) is not None}

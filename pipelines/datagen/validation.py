@@ -20,11 +20,12 @@ from orncbf.costmaps.map_files import MapFilesError
 from orncbf.dynamics import ControlAffineDynamics, DynamicsError, make_dynamics
 from orncbf.grid import GridError, StateGrid, central_patch_slices
 from orncbf.store import DatasetLayout, StoreError
-from schemas.base import describe_problems, read_spec_file
 from schemas.costmaps import COSTMAP_SOURCE, FilesSource, ScenesSource
 from schemas.datagen import JobSpec, JobSpecError, with_paper_defaults
 from schemas.dynamics import DynamicsSpec
 from schemas.grid import GridSpec
+from schemas.problems import describe_problems
+from schemas.spec_file import read_spec_file
 
 
 def load_spec(path: str | Path) -> JobSpec:

@@ -13,8 +13,8 @@ import os
 from pathlib import Path
 from typing import Any
 
-from schemas.base import read_spec_file
 from schemas.evaluation import EvaluationSpec, EvaluationSpecError, parse_evaluation_spec
+from schemas.spec_file import read_spec_file
 
 TOKEN_VARIABLE = "ORNCBF_AUTH_TOKEN"  # the model server's bearer token, as `orncbf serve` reads it
 

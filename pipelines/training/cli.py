@@ -12,7 +12,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from schemas.base import read_spec_file
+from schemas.spec_file import read_spec_file
 from schemas.train import TrainSpec, TrainSpecError, parse_train_spec
 
 

@@ -15,8 +15,8 @@ import zarr
 
 from orncbf.costmaps import robot_cells
 from pipelines.datagen.validation import parse_spec
-from schemas.base import read_spec_file
 from schemas.datagen import JobSpec
+from schemas.spec_file import read_spec_file
 
 REPO = Path(__file__).resolve().parents[2]
 SPECS = REPO / "specs"

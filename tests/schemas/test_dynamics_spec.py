@@ -3,10 +3,10 @@
 import pytest
 
 from orncbf.dynamics import make_dynamics
-from schemas.base import SpecError, validate_spec
 from schemas.datagen import JobSpec
 from schemas.dynamics import DynamicsSpec
 from schemas.evaluation import EvaluationSpec, EvaluationSpecError, parse_evaluation_spec
+from schemas.spec_file import SpecError, validate_spec
 
 SETS = [{"name": "s", "count": 1}]
 

@@ -1,4 +1,4 @@
-"""The one spec reader, strict base and error formatter (`schemas.base`), on the real spec types."""
+"""The one spec reader, strict base and error formatter (`schemas.spec_file`, `schemas.base`, `schemas.problems`), on the real spec types."""
 
 import json
 
@@ -6,9 +6,11 @@ import pytest
 import yaml
 from pydantic import ValidationError
 
-from schemas.base import SpecError, StrictModel, describe_problems, read_spec_file, validate_spec
+from schemas.base import StrictModel
 from schemas.datagen import JobSpec
 from schemas.evaluation import EvaluationSpec, EvaluationSpecError, parse_evaluation_spec
+from schemas.problems import describe_problems
+from schemas.spec_file import SpecError, read_spec_file, validate_spec
 from schemas.train import TrainSpec, TrainSpecError, parse_train_spec
 
 
