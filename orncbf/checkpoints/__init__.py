@@ -5,6 +5,7 @@ the torch-free parts, `records` and `source`, stay torch-free):
 
 - `format`: the directory layout, the format version, what a manifest may list;
 - `records`: the manifest's typed records (robot, patch, observation, dataset, files), no torch;
+- `margin`: the calibrated safety margin δ and its certificate, no torch;
 - `manifest`: `TrainingRecord` (what a writer says) and `CheckpointManifest` (verified, typed);
 - `weights`, `training_state`: tensors and the optimizer's resume state as files;
 - `write`, `read`, `load`: atomic writes, verified reads, the model rebuilt from a manifest;
@@ -17,6 +18,6 @@ the torch-free parts, `records` and `source`, stay torch-free):
 A randomly initialised checkpoint for tests and benchmarks is test code:
 `tests/orncbf/untrained_checkpoints.py`.
 
-Imports point one way: format ← records ← manifest ← read ← write, load; source ← registry
+Imports point one way: format ← records ← margin ← manifest ← read ← write, load; source ← registry
 ← fetch; trust ← registry, fetch; registry ← publish.
 """
