@@ -1,4 +1,5 @@
-"""The one spec reader, strict base and error formatter (`schemas.spec_file`, `schemas.base`, `schemas.problems`), on the real spec types."""
+"""The one spec reader, strict base and error formatter (`schemas.spec_file`, `schemas.base`,
+`schemas.problems`), on the real spec types."""
 
 import json
 
