@@ -12,7 +12,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from schemas.base import read_spec_file
+from schemas.spec_file import read_spec_file
 from schemas.train import TrainSpec, TrainSpecError, parse_train_spec
 
 
@@ -90,7 +90,7 @@ def _print_result(out: Path, records: list[dict[str, Any]]) -> None:
     best = min(scored, key=lambda r: r["val_loss"]) if scored else None
     try:
         calibrated = read_manifest(out / "best")[1].margin
-        margin = None if calibrated is None else calibrated.model_dump(mode="json")
+        margin = None if calibrated is None else calibrated.to_dict()
     except CheckpointError:
         margin = None
     print(
