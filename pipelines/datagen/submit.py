@@ -12,12 +12,15 @@ from __future__ import annotations
 
 import json
 import shlex
+import time
 from collections.abc import Mapping
 from typing import Any
 
 from orncbf.redaction import secret_keys
 from orncbf.store.attributes import spec_hash
 from schemas.datagen import UNHASHED_FIELDS, JobSpec
+
+NO_AGENT = "No available agent to submit job"  # Ray's answer before the head's job agent is up
 
 
 def entrypoint(
@@ -46,21 +49,28 @@ def submit_job(
     address: str,
     storage_options: Mapping[str, Any] | None = None,
     workers: int | None = None,
+    agent_wait_s: float = 60.0,
 ) -> str:
-    """Submit; returns the job's submission id."""
+    """Submit; returns the job's submission id. A head whose job agent is still starting is waited
+    for up to `agent_wait_s`; any other refusal is a `SubmitError` naming the address."""
     from ray.job_submission import JobSubmissionClient
 
     try:
         client = JobSubmissionClient(address)
     except ConnectionError as error:
         raise SubmitError(f"--address {address!r}: no Ray Jobs API answers there ({error})") from None
-    return client.submit_job(
-        entrypoint=entrypoint(spec, store_uri, storage_options, workers),
-        metadata={
-            "orncbf_job": spec.name,
-            "orncbf_spec_hash": spec_hash(spec.model_dump(mode="json"), UNHASHED_FIELDS),
-        },
-    )
+    command = entrypoint(spec, store_uri, storage_options, workers)
+    metadata = {"orncbf_job": spec.name, "orncbf_spec_hash": spec_hash(spec.model_dump(mode="json"), UNHASHED_FIELDS)}
+    deadline = time.monotonic() + agent_wait_s
+    while True:
+        try:
+            return client.submit_job(entrypoint=command, metadata=metadata)
+        except RuntimeError as error:  # the client's form of an HTTP error from the Jobs API
+            # A head that has just started answers before its job agent has registered (longer on a
+            # loaded machine); that one error passes within seconds, so wait for it, not for others.
+            if NO_AGENT not in str(error) or time.monotonic() >= deadline:
+                raise SubmitError(f"--address {address!r}: the Ray Jobs API refused the job ({error})") from None
+            time.sleep(1.0)
 
 
 class SubmitError(ValueError):
