@@ -2,7 +2,9 @@
 # DCBF-MPC (gamma 0.1, tuned on the held-out seed 1000) and ORN-CBF / ON-CBF at 200 Hz with
 # k = 2.6 over SDF-MPC, each at N = 5, 10, 15, 20 steps of 0.1 s, replanned at 20 Hz, on the same
 # warehouse scenarios (seed 0) as ground_robot.yaml. Needs `pip install 'orncbf[mpc]'` and the
-# orn and on checkpoints (--checkpoint, twice); drop orn+sdf_mpc / on+sdf_mpc without them.
+# orn and on checkpoints (--checkpoint, twice); drop orn+sdf_mpc / on+sdf_mpc without them. The
+# documented runs (docs/evaluation.md) use train_ground_robot_scenes_1000_{orn,on}.yaml's models with
+# --margin 0.12 (ground_robot.yaml's δ), and the quickstart's with their calibrated δ.
 name: ground_robot_mpc_sweep
 dynamics:
   name: dubins_car
