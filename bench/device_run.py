@@ -60,32 +60,23 @@ SECTION_LIMITS = {"dubins": 200, "double_integrator": 160, "training": 100}
 # --- sizes ------------------------------------------------------------------------------------
 
 
+# tiny: the whole run in well under a minute on one core
+CPU_SIZES: dict[str, dict[str, Any]] = {
+    "dubins": {"shape": (24, 24, 12), "resolution": 0.25, "patch": (8, 8), "costmaps": 1, "batch": 2, "max_time": 3.0},
+    "double_integrator": {"shape": (12, 12, 5, 5), "resolution": 0.5, "patch": (4, 4), "max_time": 2.0},
+    "training": {"cells": 24, "patch": (8, 8), "headings": 12, "batch": 4, "steps": 3, "warmup": 1},
+}  # fmt: skip
+# the paper's grids and training size
+PAPER_SIZES: dict[str, dict[str, Any]] = {
+    "dubins": {"shape": (100, 100, 30), "resolution": 0.06, "patch": (16, 16), "costmaps": 4, "batch": 8,
+               "max_time": 20.0},
+    "double_integrator": {"shape": (80, 80, 20, 20), "resolution": 0.075, "patch": (16, 16), "max_time": 20.0},
+    "training": {"cells": 100, "patch": (16, 16), "headings": 30, "batch": 16, "steps": 50, "warmup": 5},
+}  # fmt: skip
+
+
 def sizes(cpu: bool) -> dict[str, Any]:
-    if cpu:  # tiny: the whole run in well under a minute on one core
-        return {
-            "dubins": {
-                "shape": (24, 24, 12),
-                "resolution": 0.25,
-                "patch": (8, 8),
-                "costmaps": 1,
-                "batch": 2,
-                "max_time": 3.0,
-            },
-            "double_integrator": {"shape": (12, 12, 5, 5), "resolution": 0.5, "patch": (4, 4), "max_time": 2.0},
-            "training": {"cells": 24, "patch": (8, 8), "headings": 12, "batch": 4, "steps": 3, "warmup": 1},
-        }
-    return {
-        "dubins": {
-            "shape": (100, 100, 30),
-            "resolution": 0.06,
-            "patch": (16, 16),
-            "costmaps": 4,
-            "batch": 8,
-            "max_time": 20.0,
-        },
-        "double_integrator": {"shape": (80, 80, 20, 20), "resolution": 0.075, "patch": (16, 16), "max_time": 20.0},
-        "training": {"cells": 100, "patch": (16, 16), "headings": 30, "batch": 16, "steps": 50, "warmup": 5},
-    }
+    return CPU_SIZES if cpu else PAPER_SIZES
 
 
 # --- sections (each runs in its own process) ----------------------------------------------------
