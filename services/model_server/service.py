@@ -201,14 +201,7 @@ class ModelService:
 
     def weights_batch(self, body: bytes) -> bytes:
         request = BATCH.validate_json(body)
-        if len(request.grids) > self.settings.max_batch:
-            raise ApiError(
-                422,
-                "invalid_request",
-                f"grids holds {len(request.grids)} grids; this server answers at most {self.settings.max_batch}",
-                field="grids",
-                expected=f"1 to {self.settings.max_batch} grids (ORNCBF_MAX_BATCH)",
-            )
+        refuse_over_limit("grids", len(request.grids), self.settings.max_batch, "ORNCBF_MAX_BATCH", "answers")
         observations = [self.reader.from_request(grid, f"grids[{k}].") for k, grid in enumerate(request.grids)]
         items = [self.payload(observation, "weights_batch") for observation in observations]
         return strict_json({"items": items})
@@ -220,14 +213,7 @@ class ModelService:
             refuse_rosbridge_envelope(body, lambda request: request.get("grid"), "grid.")
             raise
         n = len(self.state_names)
-        if len(request.states) > self.settings.max_states:
-            raise ApiError(
-                422,
-                "invalid_request",
-                f"states holds {len(request.states)} states; this server evaluates at most {self.settings.max_states}",
-                field="states",
-                expected=f"1 to {self.settings.max_states} states (ORNCBF_MAX_STATES)",
-            )
+        refuse_over_limit("states", len(request.states), self.settings.max_states, "ORNCBF_MAX_STATES", "evaluates")
         for k, state in enumerate(request.states):
             if len(state) != n:
                 raise ApiError(
@@ -258,3 +244,15 @@ class ModelService:
         half = np.array([self.shape[0] * self.resolution / 2, self.shape[1] * self.resolution / 2])
         offset = np.abs(states[:, :2] - np.asarray(centre))
         return np.flatnonzero((offset > half).any(axis=1)).tolist()
+
+
+def refuse_over_limit(field: str, count: int, limit: int, setting: str, verb: str) -> None:
+    """A request list longer than the server's limit (a setting) is a 422 naming the field and the limit."""
+    if count > limit:
+        raise ApiError(
+            422,
+            "invalid_request",
+            f"{field} holds {count} {field}; this server {verb} at most {limit}",
+            field=field,
+            expected=f"1 to {limit} {field} ({setting})",
+        )

@@ -223,6 +223,10 @@ def test_grid_errors_inside_batches_and_evaluate_name_their_place(http):
     assert_error(http.post("/v1/weights/batch", json={"grids": grids}), 422, "grids[1].resolution")
     too_many = {"grids": [grid_json()] * 5}
     assert_error(http.post("/v1/weights/batch", json=too_many), 422, "grids", ["at most 4"])
+    max_states = http.get("/v1/model").json()["limits"]["max_states"]
+    states = {"grid": grid_json(), "states": [[0.0, 0.0, 0.0]] * (max_states + 1)}
+    error = assert_error(http.post("/v1/evaluate", json=states), 422, "states", [f"at most {max_states}"])
+    assert "ORNCBF_MAX_STATES" in error["expected"]
     ros = ros_message(grid(), RESOLUTION)
     ros["data"][7] = 101
     assert_error(http.post("/v1/evaluate", json={"grid": ros, "states": [[0, 0, 0]]}), 422, "grid.data[7]")
