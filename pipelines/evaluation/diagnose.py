@@ -28,7 +28,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from orncbf.evaluation.diagnosis import CAUSES, cause_counts, diagnose
-    from orncbf.evaluation.filters import ORACLE
+    from orncbf.evaluation.filters import METHODS, ORACLE
     from orncbf.evaluation.oracle import OracleCBF
     from orncbf.evaluation.runner import Evaluation
     from orncbf.evaluation.scenarios import build_scenario
@@ -36,6 +36,13 @@ def run(args: argparse.Namespace) -> int:
     from pipelines.evaluation.cli import learned_sources
     from schemas.evaluation import parse_evaluation_spec
 
+    method = METHODS.get(args.filter.split("@")[0])
+    if method is not None and method.planner is not None:  # the replay drives the spec's nominal controller
+        replayable = ", ".join(name for name, m in METHODS.items() if m.planner is None)
+        raise ValueError(
+            f"--filter {args.filter!r} runs over an MPC planner, which the diagnosis does not replay; "
+            f"accepted: {replayable}"
+        )
     path = args.results / "results.json"
     if not path.is_file():
         raise FileNotFoundError(f"{str(args.results)!r} holds no results.json (an `orncbf evaluate --out` directory)")

@@ -176,3 +176,14 @@ def test_the_command_reads_the_collisions_of_an_evaluation(tmp_path, capsys):
     assert "| cause | collisions |" in (out / "diagnosis.md").read_text()
     assert main(["diagnose", str(tmp_path), "--checkpoint", str(checkpoint), "--out", str(out)]) == 2
     assert "holds no results.json" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("method", ["orn+sdf_mpc", "orn+sdf_mpc@N5", "dcbf_mpc@N10"])
+def test_a_method_over_an_mpc_planner_is_refused_in_one_line(tmp_path, capsys, method):
+    from orncbf_cli.main import main
+
+    argv = ["diagnose", str(tmp_path), "--filter", method, "--out", str(tmp_path / "out")]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert f"--filter {method!r} runs over an MPC planner" in err and "accepted: orn, on" in err
+    assert "Traceback" not in err and not (tmp_path / "out").exists()
