@@ -142,6 +142,10 @@ class SensorSpec(StrictModel):
     fov_deg: float = Field(default=360.0, gt=0, le=360, description="field of view about the heading")
     range_m: float | None = Field(default=None, gt=0, description="sensing range (m); None: the whole window")
     near_field_m: float = Field(default=0.5, ge=0, description="always-known radius with a limited field of view")
+    align: Literal["robot", "world"] = Field(
+        default="robot",
+        description="window centred on the robot, or its cell edges on the world lattice (a rolling-window costmap)",
+    )
 
 
 class ControlSpec(StrictModel):

@@ -163,6 +163,7 @@ def sensor_for(spec: EvaluationSpec, filter_name: str, models: Mapping[str, Lear
         fov_deg=options.fov_deg,
         range_m=math.inf if options.range_m is None else options.range_m,
         near_field_m=options.near_field_m,
+        align=options.align,
     )
 
 

@@ -10,6 +10,14 @@ use too: a cell is occupied when its closed square comes within `inflation` (the
 radius, so that h ≥ 0 means no collision) of an obstacle. Every point of an (inflated)
 obstacle inside the window therefore lies in an occupied cell.
 
+Alignment: with `align="robot"` (the default) the window is centred exactly on the robot,
+so its cell edges move with it and two observations of one obstacle may rasterise it
+differently by up to a cell; with `align="world"` the window's edges lie on the world
+lattice (multiples of the resolution), as a rolling-window costmap keeps them: the centre is
+the lattice point (or cell centre, for an odd size) nearest the robot, within half a cell of
+it, and every observation of one obstacle marks the same world cells. The robot's state is
+read relative to `Observation.centre` either way.
+
 Limited field of view: with `fov_deg` < 360 a cell is known when its centre lies
 within ±fov/2 of the heading and within `range_m`, or within `near_field_m` of the
 robot (it knows the ground it stands on); every other cell is unknown and reported
@@ -26,6 +34,8 @@ import numpy as np
 from orncbf.grid import cell_centres
 from orncbf.raster import rasterise
 from orncbf.sim.world import World
+
+ALIGNMENTS = ("robot", "world")
 
 
 class SensorError(ValueError):
@@ -70,6 +80,7 @@ class Sensor:
     fov_deg: float = 360.0
     range_m: float = math.inf
     near_field_m: float = 0.5
+    align: str = "robot"
 
     def __post_init__(self) -> None:
         if len(self.cells) != 2 or min(self.cells) < 2:
@@ -84,6 +95,8 @@ class Sensor:
             raise SensorError(f"sensor.range_m must be > 0 m, got {self.range_m!r}")
         if not self.near_field_m >= 0:
             raise SensorError(f"sensor.near_field_m must be >= 0 m, got {self.near_field_m!r}")
+        if self.align not in ALIGNMENTS:
+            raise SensorError(f"sensor.align must be one of {', '.join(ALIGNMENTS)}, got {self.align!r}")
 
     @property
     def half_extent(self) -> float:
@@ -91,11 +104,19 @@ class Sensor:
 
     def observe(self, world: World, position: np.ndarray, heading: float, time: float = 0.0) -> Observation:
         """The grid centred on `position` (2,); `heading` (rad) matters only for a limited field of view."""
-        centre = np.array(position[:2], dtype=np.float64)
+        centre = self.window_centre(np.asarray(position[:2], dtype=np.float64))
         occupancy = self.rasterise(world, centre)
         if self.fov_deg < 360.0 or math.isfinite(self.range_m):
             occupancy |= ~self.known_cells(heading)
         return Observation(occupancy, centre, self.resolution, float(time))
+
+    def window_centre(self, position: np.ndarray) -> np.ndarray:
+        """The world position (2,) of the window's centre for a robot at `position` (2,)."""
+        if self.align == "robot":
+            return position.astype(np.float64, copy=True)
+        half = np.array(self.cells, dtype=np.float64) * self.resolution / 2.0
+        corner = np.round((position - half) / self.resolution) * self.resolution  # on the lattice
+        return corner + half
 
     def rasterise(self, world: World, centre: np.ndarray) -> np.ndarray:
         """Bool (H, W): cells whose closed square is within `inflation` of an obstacle."""

@@ -85,3 +85,5 @@ def test_invalid_specs_name_the_field():
         parse_evaluation_spec({"sets": [{"name": "a", "count": 1}, {"name": "a", "count": 2}]})
     with pytest.raises(EvaluationSpecError, match=r"sets.0.world.kind: got 'moon', expected one of \['forest', 'wareh"):
         spec_with({"kind": "moon"})
+    with pytest.raises(EvaluationSpecError, match=r"sensor.align: Input should be 'robot' or 'world' \(got 'map'\)"):
+        parse_evaluation_spec({"sets": [{"name": "a", "count": 1}], "sensor": {"align": "map"}})

@@ -85,3 +85,37 @@ def test_bad_sensors_are_refused():
         Sensor(cells=(8, 8), resolution=0.0)
     with pytest.raises(SensorError, match="fov_deg"):
         Sensor(cells=(8, 8), resolution=0.1, fov_deg=400)
+
+
+@pytest.mark.parametrize("cells", [(24, 24), (11, 9)])
+def test_a_world_aligned_window_keeps_its_cell_edges_on_the_lattice(cells):
+    # Two observations from nearby poses mark the same world cells: the raster no longer
+    # jitters with the robot, which robot-centred windows do by up to a cell.
+    r = 0.25
+    rng = np.random.default_rng(5)
+    world = World(discs=[[0.31, -0.17, 0.37]], rectangles=[[-0.52, 0.21, -0.13, 0.44]])
+    aligned = Sensor(cells=cells, resolution=r, align="world")
+    centred = Sensor(cells=cells, resolution=r)
+    marked: dict[str, list[set[tuple[int, int]]]] = {"world": [], "robot": []}
+    for position in rng.uniform(-0.4, 0.4, (6, 2)):
+        for name, sensor in (("world", aligned), ("robot", centred)):
+            observation = sensor.observe(world, position, heading=0.0)
+            if name == "world":
+                assert np.all(np.abs(observation.centre - position) <= r / 2 + 1e-12)
+                corner = observation.centre + np.array(observation.origin)
+                np.testing.assert_allclose(corner / r, np.round(corner / r), atol=1e-9)
+            x0, y0 = observation.centre + np.array(observation.origin)
+            i, j = np.nonzero(observation.occupancy)
+            # world cell indices of the occupied cells inside the region every window covers
+            xs, ys = x0 + (i + 0.5) * r, y0 + (j + 0.5) * r
+            inner = (np.abs(xs) < 0.55) & (np.abs(ys) < 0.55)
+            world_cells = zip(np.round((xs[inner] - r / 2) / r), np.round((ys[inner] - r / 2) / r), strict=True)
+            marked[name].append({(int(a), int(b)) for a, b in world_cells})
+    assert all(cells_seen == marked["world"][0] for cells_seen in marked["world"])
+    assert marked["world"][0]  # the check looked at some obstacle
+    assert len({frozenset(s) for s in marked["robot"]}) > 1  # robot-centred windows do differ
+
+
+def test_an_unknown_alignment_is_refused_by_name():
+    with pytest.raises(SensorError, match="sensor.align must be one of robot, world"):
+        Sensor(cells=(4, 4), resolution=0.5, align="map")
