@@ -42,7 +42,7 @@ oracle:
 # 0.15 in 0 and 1 (docs/evaluation/safety/quad_dev_sweep.json). Out of domain was never swept on.
 # The 1,280-costmap model (train_quadcopter_scenes_1280_orn.yaml) ties at 0 of 40 dev collisions for
 # every δ in 0-0.3, so the sweep no longer tells margins apart; δ = 0 collides out of domain in 3.5 % /
-# 2 % (seeds 0 / 7), 0.15 in 0 % / 0 % and 1.5 % on the fresh seed 11 (quadcopter_seed11.yaml):
+# 2 % (seeds 0 / 7), 0.15 in 0 % / 0 %; on the fresh seed 11 (quadcopter_seed11.yaml) 5.5 % against 1.5 %:
 # the preset keeps 0.15 (docs/evaluation.md, "The 1,280-costmap model").
 margin: 0.15          # one HJ solve per observation: the first 20 scenarios of each set
 filters: [orn, 'on', ecbf, oracle, none]
