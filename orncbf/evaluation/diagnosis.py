@@ -14,9 +14,14 @@ The first observation, in that order, that shows one of these decides the cause:
   no filter on this sensor could have saved the run;
 - ``false_safe``: V < 0 while h ≥ 0 — the model calls a state safe from which the oracle
   says a collision cannot be avoided (the learned zero level lies beyond the true one);
-- ``began_below_zero``: h < 0 at the start of an observation while V ≥ 0 — the model is
-  too pessimistic there, the QP asks for ḣ ≥ k·|h| and, with ω bounded, often cannot
-  meet it (the infeasible ticks are counted);
+- ``inside_margin``: h < 0 ≤ h + δ at the start of an observation while V ≥ 0, for a filter
+  that subtracts a safety margin δ (h is what the filter acted on, h − δ of the model): the
+  model agrees with the oracle that the state is safe, but it lies in the band the margin
+  excludes, where the QP asks for a recovery ḣ ≥ k·(δ − h_model) that ω bounded often cannot
+  give (the infeasible ticks are counted). A nominal controller that plans to its own, looser
+  clearance (SDF-MPC keeps d̂ ≥ its margin) drives into this band again and again;
+- ``began_below_zero``: h + δ < 0 at the start of an observation while V ≥ 0 — the model
+  itself is too pessimistic there, and the QP, as above, often cannot recover;
 - ``became_unsafe``: V < 0 and h < 0 at the start of an observation after ones with V ≥ 0 —
   both agree the state is lost; it was lost between two observations (the moving window
   revealed cells, or the QP could not hold h ≥ 0 under the previous one: see the infeasible
@@ -25,7 +30,8 @@ The first observation, in that order, that shows one of these decides the cause:
   of the oracle's grid, or a hit within one observation).
 
 Besides the cause, each record keeps the raster of the cells around the hit: how many
-cells the sensor marks occupied that the training costmaps' cell-centre rule leaves free.
+cells the sensor marks occupied that the training costmaps' cell-centre rule leaves free;
+over an MPC planner, also the replans under each observation that fell back to the last plan.
 """
 
 from __future__ import annotations
@@ -41,7 +47,7 @@ import numpy as np
 from orncbf.sim import Observation, Trajectory
 from orncbf.sim.world import World, box_signed_distance
 
-CAUSES = ("visible_too_late", "false_safe", "began_below_zero", "became_unsafe", "undetected")
+CAUSES = ("visible_too_late", "false_safe", "inside_margin", "began_below_zero", "became_unsafe", "undetected")
 
 
 class ValueOracle(Protocol):
@@ -61,6 +67,7 @@ class ObservationReading:
     oracle_value: float  # the oracle's V of the same observation at the same state
     infeasible_ticks: int  # ticks under this observation whose QP could not meet the constraint
     obstacle_visible: bool  # the obstacle that was hit has an occupied cell in this observation
+    planner_fallbacks: int | None = None  # replans under this observation that fell back (None: no planner)
 
 
 @dataclass(frozen=True)
@@ -75,9 +82,11 @@ class CollisionDiagnosis:
     obstacle_visible_since: float | None  # s: the first observation that showed the obstacle hit
     decisive_time: float | None  # s: the observation that decided the cause
     began_below_zero_observations: int  # observations (since the obstacle showed) that began with h < 0
+    inside_margin_observations: int  # of those, the ones that began in the margin band: h < 0 ≤ h + δ, V ≥ 0
     infeasible_ticks: int  # QP-infeasible ticks since the obstacle showed
     sensor_only_cells: int  # cells near the hit occupied by the sensor's rule, free by cell centre
     readings: tuple[ObservationReading, ...]
+    planner_fallbacks: int | None = None  # the planner's fallback replans since the obstacle showed (None: none)
 
     def summary(self) -> dict[str, Any]:
         """The record without the per-observation series."""
@@ -132,14 +141,20 @@ def diagnose(
     filter_name: str,
     dt: float,
     inflation: float = 0.0,
+    margin: float = 0.0,
+    fallback_times: Sequence[float] | None = None,
 ) -> CollisionDiagnosis:
-    """Read one collision run (simulated with `keep_observations=True`) against the oracle."""
+    """Read one collision run (simulated with `keep_observations=True`) against the oracle;
+    `margin`: the δ the filter subtracted from its model's h; `fallback_times` (s): the replans
+    of the run's planner that fell back, if it ran over one."""
     if trajectory.outcome != "collision":
         raise ValueError(f"{set_name}/{index} with {filter_name} ended {trajectory.outcome}, not in a collision")
     if len(trajectory.observations) != len(trajectory.observation_ticks):
         raise ValueError("simulate the run with keep_observations=True")
     hit = obstacle_hit(world, trajectory.states[-1])
     ticks = [*trajectory.observation_ticks.tolist(), len(trajectory.h)]
+    # a fallback at time t belongs to the observation in force at its tick (floor, not round: t = tick·dt)
+    fallback_ticks = None if fallback_times is None else np.floor(np.asarray(fallback_times) / dt + 1e-6)
     readings: list[ObservationReading] = []
     for k, observation in enumerate(trajectory.observations):
         start, end = int(ticks[k]), int(ticks[k + 1])
@@ -155,9 +170,12 @@ def diagnose(
                 oracle_value=oracle.value(state),
                 infeasible_ticks=int(np.sum(~trajectory.feasible[start:end])),
                 obstacle_visible=visible,
+                planner_fallbacks=None
+                if fallback_ticks is None
+                else int(np.sum((fallback_ticks >= start) & (fallback_ticks < end))),
             )
         )
-    cause, decisive = classify(readings)
+    cause, decisive = classify(readings, margin)
     last = trajectory.observations[-1]
     return CollisionDiagnosis(
         set=set_name,
@@ -168,19 +186,24 @@ def diagnose(
         obstacle_visible_since=readings[0].time if readings else None,
         decisive_time=decisive,
         began_below_zero_observations=sum(r.h < 0 for r in readings),
+        inside_margin_observations=sum(r.h < 0 <= r.h + margin and r.oracle_value >= 0 for r in readings),
         infeasible_ticks=sum(r.infeasible_ticks for r in readings),
         sensor_only_cells=sensor_only_cells(last, world, trajectory.states[-1]),
         readings=tuple(readings),
+        planner_fallbacks=None if fallback_ticks is None else sum(r.planner_fallbacks or 0 for r in readings),
     )
 
 
-def classify(readings: Sequence[ObservationReading]) -> tuple[str, float | None]:
-    """The cause (one of CAUSES) and the time of the observation that decided it."""
+def classify(readings: Sequence[ObservationReading], margin: float = 0.0) -> tuple[str, float | None]:
+    """The cause (one of CAUSES) and the time of the observation that decided it; `margin`: the
+    δ that the filter's h (the readings' h) has subtracted from its model's."""
     for k, reading in enumerate(readings):
         if reading.oracle_value < 0 and k == 0:
             return "visible_too_late", reading.time
         if reading.oracle_value < 0 and reading.h >= 0:
             return "false_safe", reading.time
+        if reading.h < 0 <= reading.h + margin and reading.oracle_value >= 0:
+            return "inside_margin", reading.time
         if reading.h < 0 <= reading.oracle_value:
             return "began_below_zero", reading.time
         if reading.oracle_value < 0 and reading.h < 0:

@@ -24,7 +24,7 @@ from orncbf.evaluation.learned import LearnedModel, LearnedSource
 from orncbf.evaluation.methods import build_planner, parse_label, run_labels
 from orncbf.evaluation.metrics import run_record
 from orncbf.evaluation.scenarios import build_scenario
-from orncbf.sim import Filter, Sensor, StallRule, nominal_controller, simulate
+from orncbf.sim import Filter, Sensor, StallRule, Trajectory, nominal_controller, simulate
 
 if TYPE_CHECKING:
     from orncbf.evaluation.sdf_mpc import SDFMPC
@@ -90,13 +90,14 @@ class Evaluation:
 
     # --- running ----------------------------------------------------------------------
 
-    def run(self, set_name: str, index: int, filter_name: str, keep_series: bool = False) -> dict[str, Any]:
-        """One scenario with one filter: {"set", "index", "filter", "record", "series"?, "snapshot"?}."""
+    def simulate(self, set_name: str, index: int, filter_name: str, keep_observations: bool = False) -> Trajectory:
+        """The closed loop of one scenario with one run label, as `run` records it (`orncbf diagnose`
+        replays collisions through here); a label's planner, if any, holds its statistics afterwards."""
         scenario = build_scenario(self.spec, self.sets[set_name], index, self.dynamics)
         plugin = self.plugins[filter_name]
         if plugin.planner is not None:
             plugin.planner.reset()
-        trajectory = simulate(
+        return simulate(
             scenario,
             self.dynamics,
             self.nominal if plugin.planner is None else plugin.planner,
@@ -106,8 +107,13 @@ class Evaluation:
             sensor_rate=self.spec.sensor.rate_hz,
             robot_radius=self.spec.robot_radius,
             stall=None if self.spec.stall is None else StallRule(self.spec.stall.speed, self.spec.stall.duration),
-            keep_observations=keep_series,
+            keep_observations=keep_observations,
         )
+
+    def run(self, set_name: str, index: int, filter_name: str, keep_series: bool = False) -> dict[str, Any]:
+        """One scenario with one filter: {"set", "index", "filter", "record", "series"?, "snapshot"?}."""
+        plugin = self.plugins[filter_name]
+        trajectory = self.simulate(set_name, index, filter_name, keep_observations=keep_series)
         result: dict[str, Any] = {
             "set": set_name,
             "index": index,

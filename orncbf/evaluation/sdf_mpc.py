@@ -208,6 +208,7 @@ class SDFMPC:
         self.fallbacks = 0
         self.timeouts = 0
         self.screened = 0
+        self.fallback_times: list[float] = []  # s: when each fallback replan ran (`orncbf diagnose` reads them)
 
     @property
     def last_plan(self) -> Plan | None:
@@ -239,6 +240,7 @@ class SDFMPC:
             self._plan = plan
         else:
             self.fallbacks += 1
+            self.fallback_times.append(now)
             self.timeouts += plan.status == TIMED_OUT
             self.screened += plan.status == SCREENED
         self._control = self._plan.control_at(now, self.settings.step) if self._plan is not None else 0.0

@@ -4,7 +4,8 @@ The car heads straight at a wall; no filter steers. What decides the cause is th
 the filter *reports*, so two stand-in filters (named as such) drive without steering and
 report h = +1 (a model that calls everything safe) or h = −1 (one that calls everything
 unsafe). Against the oracle of the same observations they must read as `false_safe` and
-`began_below_zero`; a wall that first shows closer than the turning radius reads as
+`began_below_zero`; h = −0.05 from a filter that subtracted a margin δ = 0.1 (its model says
++0.05) as `inside_margin`; a wall that first shows closer than the turning radius reads as
 `visible_too_late`.
 """
 
@@ -72,12 +73,21 @@ def wall_run(distance: float, h: float):
     return world, trajectory
 
 
-@pytest.mark.parametrize(("h", "cause"), [(1.0, "false_safe"), (-1.0, "began_below_zero")])
-def test_a_model_that_lies_about_h_is_named(oracle, h, cause):
+@pytest.mark.parametrize(
+    ("h", "margin", "cause"),
+    [(1.0, 0.0, "false_safe"), (-1.0, 0.0, "began_below_zero"), (-1.0, 0.1, "began_below_zero"),
+     (-0.05, 0.1, "inside_margin")],
+)  # fmt: skip
+def test_a_model_that_lies_about_h_is_named(oracle, h, margin, cause):
     world, trajectory = wall_run(6.0, h)
     assert trajectory.outcome == "collision"
-    result = diagnose(trajectory, world, oracle, set_name="s", index=0, filter_name="constant", dt=1 / 50)
+    result = diagnose(
+        trajectory, world, oracle, set_name="s", index=0, filter_name="constant", dt=1 / 50, margin=margin
+    )
     assert result.cause == cause
+    in_band = sum(r.oracle_value >= 0 for r in result.readings) if h < 0 <= h + margin else 0
+    assert result.inside_margin_observations == in_band and (in_band > 0) == (cause == "inside_margin")
+    assert result.planner_fallbacks is None and all(r.planner_fallbacks is None for r in result.readings)
     first = result.readings[0]
     assert first.obstacle_visible and first.oracle_value > 0  # the wall shows ~3 m ahead, beyond R = 2 m
     assert result.obstacle_visible_since == pytest.approx(3.0 - 0.25, abs=0.45)  # 6 m away, seen at ≤ 3 m
@@ -123,6 +133,11 @@ def test_the_first_telling_observation_decides():
     assert classify([reading(0, 1, 0.5), reading(1, -0.2, 0.1), reading(2, 1, -0.3)]) == ("began_below_zero", 1)
     assert classify([reading(0, 1, 0.5), reading(1, -0.2, -0.1)]) == ("became_unsafe", 1)  # both agree: lost
     assert classify([reading(0, 1, 0.5), reading(1, 0.2, 0.1)]) == ("undetected", None)
+    # a filter's h − δ below zero where its model's h and the oracle's V are not: the margin band
+    assert classify([reading(0, 1, 0.5), reading(1, -0.05, 0.1)], margin=0.12) == ("inside_margin", 1)
+    assert classify([reading(0, 1, 0.5), reading(1, -0.2, 0.1)], margin=0.12) == ("began_below_zero", 1)
+    assert classify([reading(0, 1, 0.5), reading(1, -0.05, 0.1)]) == ("began_below_zero", 1)  # δ = 0: no band
+    assert classify([reading(0, 1, 0.5), reading(1, -0.05, -0.1)], margin=0.12) == ("became_unsafe", 1)
     assert classify([]) == ("undetected", None)
     assert list(cause_counts([])) == list(CAUSES) and sum(cause_counts([]).values()) == 0
 
@@ -176,14 +191,3 @@ def test_the_command_reads_the_collisions_of_an_evaluation(tmp_path, capsys):
     assert "| cause | collisions |" in (out / "diagnosis.md").read_text()
     assert main(["diagnose", str(tmp_path), "--checkpoint", str(checkpoint), "--out", str(out)]) == 2
     assert "holds no results.json" in capsys.readouterr().err
-
-
-@pytest.mark.parametrize("method", ["orn+sdf_mpc", "orn+sdf_mpc@N5", "dcbf_mpc@N10"])
-def test_a_method_over_an_mpc_planner_is_refused_in_one_line(tmp_path, capsys, method):
-    from orncbf_cli.main import main
-
-    argv = ["diagnose", str(tmp_path), "--filter", method, "--out", str(tmp_path / "out")]
-    assert main(argv) == 2
-    err = capsys.readouterr().err
-    assert f"--filter {method!r} runs over an MPC planner" in err and "accepted: orn, on" in err
-    assert "Traceback" not in err and not (tmp_path / "out").exists()
