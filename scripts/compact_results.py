@@ -1,11 +1,15 @@
-"""Compact an `orncbf evaluate` results.json for committing under docs/evaluation/.
+"""Compact an `orncbf evaluate` results.json, or an `orncbf diagnose` diagnosis.json, for committing
+under docs/evaluation/.
 
-Keeps what every number in the docs is computed from: the spec, the filters and their sources
-(checkpoint, margin), the machine, the wall time, the summary (rates with 95 % intervals) and,
-per run, its scenario, filter, outcome, time, least clearance and least h; drops the per-tick
-series and the per-run timings.
+Of a results.json it keeps what every number in the docs is computed from: the spec, the filters
+and their sources (checkpoint, margin), the machine, the wall time, the summary (rates with 95 %
+intervals) and, per run, its scenario, filter, outcome, time, least clearance and least h; it
+drops the per-tick series and the per-run timings. Of a diagnosis.json (it holds "collisions") it
+keeps everything, the per-observation readings with h and V rounded to 0.1 mm and times to the
+tick, written without indentation.
 
     python scripts/compact_results.py RUN_DIR/results.json docs/evaluation/safety/NAME.json
+    python scripts/compact_results.py DIAGNOSIS_DIR/diagnosis.json docs/evaluation/mpc/NAME.json
 """
 
 from __future__ import annotations
@@ -15,6 +19,7 @@ import sys
 from pathlib import Path
 
 KEPT_RECORD = ("outcome", "time_s", "min_clearance_m", "h_min", "mpc")  # mpc: the planner's solve counts and times
+READING_DIGITS = 4  # h, V (m) to 0.1 mm; observation times (multiples of 5 ms and more) exactly
 
 
 def compact(document: dict) -> dict:
@@ -31,12 +36,24 @@ def compact(document: dict) -> dict:
     return out
 
 
+def compact_diagnosis(document: dict) -> dict:
+    """A diagnosis.json with every field; the floats of its readings rounded (`READING_DIGITS`)."""
+
+    def rounded(reading: dict) -> dict:
+        return {k: round(v, READING_DIGITS) if isinstance(v, float) else v for k, v in reading.items()}
+
+    collisions = [{**c, "readings": [rounded(r) for r in c["readings"]]} for c in document["collisions"]]
+    return {**document, "collisions": collisions}
+
+
 def main(argv: list[str]) -> int:
     if len(argv) != 2:
-        print("usage: compact_results.py RESULTS_JSON OUT_JSON", file=sys.stderr)
+        print("usage: compact_results.py RESULTS_JSON|DIAGNOSIS_JSON OUT_JSON", file=sys.stderr)
         return 2
     source, target = (Path(a) for a in argv)
-    target.write_text(json.dumps(compact(json.loads(source.read_text())), indent=None, allow_nan=False) + "\n")
+    document = json.loads(source.read_text())
+    compacted = compact_diagnosis(document) if "collisions" in document else compact(document)
+    target.write_text(json.dumps(compacted, indent=None, allow_nan=False) + "\n")
     print(f"wrote {target} ({target.stat().st_size} bytes)")
     return 0
 

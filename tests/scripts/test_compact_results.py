@@ -39,6 +39,28 @@ def test_keeps_the_outcomes_and_the_planners_solve_figures_and_drops_the_series(
         "mpc": document()["runs"][0]["record"]["mpc"]}}  # fmt: skip
 
 
+def test_a_diagnosis_keeps_every_field_and_its_readings_rounded(tmp_path):
+    reading = {"time": 6.6000000000000005, "h": -0.308621571441, "oracle_value": 0.21775660836, "infeasible_ticks": 10,
+               "obstacle_visible": True, "planner_fallbacks": 1}  # fmt: skip
+    collision = {"set": "warehouse", "index": 5, "filter": "orn+sdf_mpc@N5", "cause": "inside_margin",
+                 "collision_time": 8.040000000000001, "planner_fallbacks": 16, "readings": [reading]}  # fmt: skip
+    diagnosis = {"results": "runs/sweep/results.json", "filter": "orn+sdf_mpc", "margin": 0.12,
+                 "counts": {"inside_margin": 1}, "collisions": [collision]}  # fmt: skip
+    source, target = tmp_path / "diagnosis.json", tmp_path / "compact.json"
+    source.write_text(json.dumps(diagnosis, indent=1))
+    assert load_script().main([str(source), str(target)]) == 0
+    compact = json.loads(target.read_text())
+
+    def without(record: dict, key: str) -> dict:
+        return {k: v for k, v in record.items() if k != key}
+
+    assert without(compact, "collisions") == without(diagnosis, "collisions")
+    (kept,) = compact["collisions"]
+    assert without(kept, "readings") == without(collision, "readings")
+    assert kept["readings"] == [{**reading, "time": 6.6, "h": -0.3086, "oracle_value": 0.2178}]
+    assert target.stat().st_size < source.stat().st_size
+
+
 def test_a_wrong_number_of_arguments_is_a_usage_error(capsys):
     assert load_script().main(["only-one"]) == 2
     assert "usage" in capsys.readouterr().err
