@@ -6,9 +6,11 @@ nominal controller or MPC planner at the run's horizon, the same margin δ and s
 reads it against the HJ oracle on the same observations (`orncbf.evaluation.diagnosis`). `--filter`
 names a method (`orn`, `orn+sdf_mpc`: every horizon of the sweep) or one run label
 (`orn+sdf_mpc@N10`). Runs are deterministic, so the replay must be the run: every replay is checked
-against the recorded outcome and collision tick before anything is read, and one that differs is
-refused. Writes diagnosis.json (one record per collision, with the h / V series) and diagnosis.md
-(the table of causes with counts, per run label where there are several), and prints the counts.
+against its record (outcome, collision tick and time, least clearance, least h) before anything is read,
+and one that differs is refused (a run over a planner is replayed up to three times first: its
+replans have a CPU-time budget, the one clock in the loop). Writes diagnosis.json (one record per
+collision, with the h / V series) and diagnosis.md (the table of causes with counts, per run label
+where there are several), and prints the counts.
 """
 
 from __future__ import annotations
@@ -40,16 +42,28 @@ def selects(name: str, label: str) -> bool:
     return label == name or parse_label(label)[0] == name
 
 
-def check_reproduced(run: Mapping[str, Any], outcome: str, steps: int, dt: float) -> None:
-    """A replay that does not end as the recorded run did (outcome and tick) is another run: refused."""
+# What must come out of a replay as it was recorded: the run's end and two numbers of its whole path.
+FINGERPRINT = ("outcome", "steps", "time_s", "min_clearance_m", "h_min")  # those a record holds
+# Replays of a run over an MPC planner, at most: a replan that ran past its max_solve_s of CPU time
+# fell back to the last plan, so on a busier machine a replay can take another path, and the next may not.
+PLANNER_ATTEMPTS = 3
+
+
+def differences(record: Mapping[str, Any], replayed: Mapping[str, Any]) -> list[str]:
+    """The `FINGERPRINT` fields in which a replay's record differs from the recorded one."""
+    return [key for key in FINGERPRINT if key in record and replayed[key] != record[key]]
+
+
+def not_reproduced(run: Mapping[str, Any], replayed: Mapping[str, Any], attempts: int) -> str:
+    """The one-line refusal of a run whose replays all differ from its record."""
     record = run["record"]
-    if outcome != record["outcome"] or steps != record["steps"]:
-        raise ValueError(
-            f"{run['set']}/{run['index']} with {run['filter']} replayed as {outcome} at {steps * dt:.3f} s, the "
-            f"evaluation recorded {record['outcome']} at {record['time_s']:.3f} s: not the same run, nothing "
-            "diagnosed (give the evaluation's --checkpoint and code; an MPC replan near its max_solve_s CPU "
-            "budget can also end otherwise on a busier machine)"
-        )
+    return (
+        f"{run['set']}/{run['index']} with {run['filter']} replayed as {replayed['outcome']} at "
+        f"{replayed['time_s']:.3f} s ({attempts} replay{'s' * (attempts > 1)}), the evaluation recorded "
+        f"{record['outcome']} at {record['time_s']:.3f} s ({', '.join(differences(record, replayed))} differ): not "
+        "the same run, nothing diagnosed (give the evaluation's --checkpoint and code; over an MPC planner, a "
+        "machine busier than the evaluation's can push replans past max_solve_s)"
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -57,6 +71,7 @@ def run(args: argparse.Namespace) -> int:
     from orncbf.evaluation.filters import FILTERS, METHODS, ORACLE
     from orncbf.evaluation.learned import learned_margin
     from orncbf.evaluation.methods import parse_label
+    from orncbf.evaluation.metrics import run_record
     from orncbf.evaluation.oracle import OracleCBF
     from orncbf.evaluation.runner import Evaluation
     from orncbf.evaluation.scenarios import build_scenario
@@ -103,9 +118,16 @@ def run(args: argparse.Namespace) -> int:
     # Every replay first (seconds each), checked against its record, then the oracle (an HJ solve per observation).
     replays = []
     for run in collisions:
-        trajectory = evaluation.simulate(run["set"], run["index"], run["filter"], keep_observations=True)
-        check_reproduced(run, trajectory.outcome, len(trajectory.times), evaluation.dt)
         planner = evaluation.plugins[run["filter"]].planner
+        attempts = 1 if planner is None else PLANNER_ATTEMPTS  # without a planner the loop has no clock in it
+        for attempt in range(1, attempts + 1):
+            trajectory = evaluation.simulate(run["set"], run["index"], run["filter"], keep_observations=True)
+            replayed = run_record(trajectory, evaluation.dt)
+            if not differences(run["record"], replayed):
+                break
+            if attempt == attempts:
+                raise ValueError(not_reproduced(run, replayed, attempts))
+            print(f"{run['set']}/{run['index']} {run['filter']}: replay {attempt} took another path, again", flush=True)
         replays.append((run, trajectory, None if planner is None else list(planner.fallback_times)))
     print(f"{len(replays)} collisions replayed as recorded ({time.perf_counter() - started:.0f} s)", flush=True)
 

@@ -78,7 +78,8 @@ def test_a_run_that_does_not_replay_as_recorded_is_refused_in_one_line(evaluated
     argv = ["diagnose", str(tampered), "--checkpoint", str(checkpoint), "--filter", LABEL, "--out", str(out)]
     assert main(argv) == 2
     err = capsys.readouterr().err
-    assert f"hall/0 with {LABEL} replayed as collision at" in err and "not the same run" in err
+    assert f"hall/0 with {LABEL} replayed as collision at" in err and "(3 replays)" in err
+    assert "(steps, time_s differ): not the same run" in err
     assert err.count("\n") == 1 and "Traceback" not in err and not out.exists()
 
 
