@@ -5,8 +5,8 @@ Of a results.json it keeps what every number in the docs is computed from: the s
 and their sources (checkpoint, margin), the machine, the wall time, the summary (rates with 95 %
 intervals) and, per run, its scenario, filter, outcome, time, least clearance and least h; it
 drops the per-tick series and the per-run timings. Of a diagnosis.json (it holds "collisions") it
-keeps everything, the per-observation readings with h and V rounded to 0.1 mm and times to the
-tick, written without indentation.
+keeps everything, each per-observation reading as a row of the fields named once in
+"reading_fields", h and V rounded to 0.1 mm, written without indentation.
 
     python scripts/compact_results.py RUN_DIR/results.json docs/evaluation/safety/NAME.json
     python scripts/compact_results.py DIAGNOSIS_DIR/diagnosis.json docs/evaluation/mpc/NAME.json
@@ -37,13 +37,15 @@ def compact(document: dict) -> dict:
 
 
 def compact_diagnosis(document: dict) -> dict:
-    """A diagnosis.json with every field; the floats of its readings rounded (`READING_DIGITS`)."""
+    """A diagnosis.json with every field; each reading a row of `reading_fields` (named once, at the
+    top), its floats rounded (`READING_DIGITS`)."""
+    fields = list(next((c["readings"][0] for c in document["collisions"] if c["readings"]), {}))
 
-    def rounded(reading: dict) -> dict:
-        return {k: round(v, READING_DIGITS) if isinstance(v, float) else v for k, v in reading.items()}
+    def row(reading: dict) -> list:
+        return [round(v, READING_DIGITS) if isinstance(v, float) else v for v in (reading[f] for f in fields)]
 
-    collisions = [{**c, "readings": [rounded(r) for r in c["readings"]]} for c in document["collisions"]]
-    return {**document, "collisions": collisions}
+    collisions = [{**c, "readings": [row(r) for r in c["readings"]]} for c in document["collisions"]]
+    return {**document, "reading_fields": fields, "collisions": collisions}
 
 
 def main(argv: list[str]) -> int:

@@ -54,10 +54,16 @@ def test_a_diagnosis_keeps_every_field_and_its_readings_rounded(tmp_path):
     def without(record: dict, key: str) -> dict:
         return {k: v for k, v in record.items() if k != key}
 
-    assert without(compact, "collisions") == without(diagnosis, "collisions")
+    assert without(without(compact, "collisions"), "reading_fields") == without(diagnosis, "collisions")
     (kept,) = compact["collisions"]
     assert without(kept, "readings") == without(collision, "readings")
-    assert kept["readings"] == [{**reading, "time": 6.6, "h": -0.3086, "oracle_value": 0.2178}]
+    (row,) = kept["readings"]
+    assert dict(zip(compact["reading_fields"], row, strict=True)) == {
+        **reading,
+        "time": 6.6,
+        "h": -0.3086,
+        "oracle_value": 0.2178,
+    }
     assert target.stat().st_size < source.stat().st_size
 
 
