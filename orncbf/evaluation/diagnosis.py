@@ -15,11 +15,12 @@ The first observation, in that order, that shows one of these decides the cause:
 - ``false_safe``: V < 0 while h ≥ 0 — the model calls a state safe from which the oracle
   says a collision cannot be avoided (the learned zero level lies beyond the true one);
 - ``inside_margin``: h < 0 ≤ h + δ at the start of an observation while V ≥ 0, for a filter
-  that subtracts a safety margin δ (h is what the filter acted on, h − δ of the model): the
+  that subtracts a safety margin δ (h, what the filter acted on, is its model's h minus δ): the
   model agrees with the oracle that the state is safe, but it lies in the band the margin
   excludes, where the QP asks for a recovery ḣ ≥ k·(δ − h_model) that ω bounded often cannot
-  give (the infeasible ticks are counted). A nominal controller that plans to its own, looser
-  clearance (SDF-MPC keeps d̂ ≥ its margin) drives into this band again and again;
+  give (the infeasible ticks are counted). Any nominal controller blind to δ can drive there;
+  one that plans to its own distance constraint (SDF-MPC: d̂ ≥ its margin, blind to heading)
+  keeps driving back into it (docs/evaluation.md, the MPC horizon sweep);
 - ``began_below_zero``: h + δ < 0 at the start of an observation while V ≥ 0 — the model
   itself is too pessimistic there, and the QP, as above, often cannot recover;
 - ``became_unsafe``: V < 0 and h < 0 at the start of an observation after ones with V ≥ 0 —
