@@ -25,6 +25,13 @@ average pool to a fixed k×k map, so 12×12, 80×80 and 100×100 observations sh
 one model and the latent keeps where things are relative to the robot (a global pool
 would not); a LayerNorm'd latent; one linear head whose outputs are exactly Θ.
 
+Precision. While training, the CNN stages and the latent layer may compute in bfloat16
+(`HyperNetwork.training_precision`, set by the trainer: on CPUs with native BF16 it takes
+~35 % off their forward and backward, docs/benchmarks.md). The head, hence Θ, the main
+network's sines (sin(ω0·…) is precision sensitive) and the loss stay in the parameters'
+dtype, and evaluation (eval mode: validation, calibration, payloads) always runs in full
+precision, the model a robot runs.
+
 Initialisation (Chang et al., "Principled Weight Initialization for Hypernetworks",
 ICLR 2020, hyperfan-in). The LayerNorm makes every latent e satisfy mean(e²) = 1 for any
 input, so head rows drawn with variance Var_target / latent_dim emit main-network
@@ -55,6 +62,8 @@ BIAS_TO_WEIGHT_STD = 0.1
 
 Variant = Literal["orn", "on"]
 VARIANTS: tuple[str, ...] = ("orn", "on")
+Precision = Literal["float32", "bf16"]
+PRECISIONS: tuple[str, ...] = ("float32", "bf16")
 
 
 class ModelConfigError(ValueError):
@@ -242,6 +251,34 @@ def featurise(states: torch.Tensor, spec: MainNetworkSpec) -> torch.Tensor:
     return torch.stack(columns, dim=-1)
 
 
+class _NumpySine(torch.autograd.Function):
+    """sin(x) through numpy's vectorised kernels, cos(x) kept for the backward.
+
+    torch's CPU sin is not vectorised here (2.4 ms for 16×1,920×32 floats on one thread,
+    numpy 0.9 ms, docs/benchmarks.md), and the sines are a fifth of a paper-size step.
+    """
+
+    @staticmethod
+    def forward(ctx: Any, x: torch.Tensor) -> torch.Tensor:
+        values = x.detach().numpy()
+        if ctx.needs_input_grad[0]:
+            ctx.save_for_backward(torch.from_numpy(np.cos(values)))
+        return torch.from_numpy(np.sin(values))
+
+    @staticmethod
+    @torch.autograd.function.once_differentiable
+    def backward(ctx: Any, grad: torch.Tensor) -> torch.Tensor:
+        (cosine,) = ctx.saved_tensors
+        return grad * cosine
+
+
+def sine(x: torch.Tensor) -> torch.Tensor:
+    """sin(x), numpy's kernels for CPU float32/float64 tensors (once differentiable), torch.sin otherwise."""
+    if x.device.type == "cpu" and x.dtype in (torch.float32, torch.float64):
+        return _NumpySine.apply(x)
+    return torch.sin(x)
+
+
 def main_network(features: torch.Tensor, params: dict[str, torch.Tensor]) -> torch.Tensor:
     """z for a batch of observations, each with its own Θ.
 
@@ -255,7 +292,7 @@ def main_network(features: torch.Tensor, params: dict[str, torch.Tensor]) -> tor
         bias = params[f"layers.{k}.bias"]  # (B, out)
         a = torch.baddbmm(bias.unsqueeze(1), a, weight.transpose(1, 2))  # (B, N, out)
         if k < depth - 1:
-            a = torch.sin(a)
+            a = sine(a)
     return a.squeeze(-1)  # (B, N)
 
 
@@ -268,6 +305,9 @@ class HyperNetwork(nn.Module):
     def __init__(self, config: HyperNetworkConfig, main: MainNetworkSpec) -> None:
         super().__init__()
         self.config = config
+        # The CNN's and latent layer's compute precision in training mode (module docstring); a
+        # setting of the run, not of the model: not saved, float32 after loading.
+        self.training_precision: Precision = "float32"
         self.shapes = main.parameter_shapes()
         stages: list[nn.Module] = []
         c_in = config.in_channels
@@ -317,8 +357,16 @@ class HyperNetwork(nn.Module):
         return torch.stack(channels, dim=1)
 
     def forward(self, sdf: torch.Tensor) -> dict[str, torch.Tensor]:
-        e = self.latent(self.encoder(self.inputs(sdf)))  # (B, latent_dim)
-        theta = self.head(e)  # (B, P)
+        inputs = self.inputs(sdf)  # (B, C, H, W)
+        reduced = self.training and self.training_precision == "bf16"
+        if reduced:  # oneDNN's bf16 convolutions are faster on channels-last (NHWC) activations
+            inputs = inputs.contiguous(memory_format=torch.channels_last)
+        with torch.autocast(sdf.device.type, dtype=torch.bfloat16, enabled=reduced):
+            e = self.latent(self.encoder(inputs))  # (B, latent_dim)
+        return self.split(self.head(e.to(self.head.weight.dtype)))
+
+    def split(self, theta: torch.Tensor) -> dict[str, torch.Tensor]:
+        """The head's output (B, P) as named parameter tensors (B, *shape)."""
         sizes = [math.prod(s) for s in self.shapes.values()]
         return {
             name: chunk.reshape(-1, *shape)

@@ -18,6 +18,7 @@ from orncbf.model import (
     ModelConfigError,
     featurise,
     main_network,
+    sine,
 )
 from orncbf.runtime.payload_format import FORMAT as PAYLOAD_FORMAT
 from orncbf.sdf import signed_distance
@@ -209,3 +210,44 @@ def test_payload_evaluated_in_numpy_equals_the_torch_forward(grid, variant):
     np.testing.assert_allclose(evaluate_payload(payload, states), expected.detach().numpy(), rtol=0, atol=2e-5)
     with pytest.raises(ModelConfigError, match="state_names"):
         model.to_payload(sdf[0], origin, 0.1, ["px", "py"])
+
+
+@pytest.mark.parametrize("dtype", [torch.float32, torch.float64])
+def test_the_main_network_s_sine_is_torch_s_sine_and_gradient(dtype):
+    x = (torch.randn(4, 300, 8, dtype=dtype) * 20).requires_grad_()
+    reference = x.detach().clone().requires_grad_()
+    y, y_reference = sine(x), torch.sin(reference)
+    tolerance = {"rtol": 0, "atol": 1e-6 if dtype == torch.float32 else 1e-14}
+    torch.testing.assert_close(y, y_reference, **tolerance)
+    weight = torch.randn_like(y)
+    (y * weight).sum().backward()
+    (y_reference * weight).sum().backward()
+    torch.testing.assert_close(x.grad, reference.grad, **tolerance)
+    with torch.no_grad():
+        torch.testing.assert_close(sine(x), y_reference.detach(), **tolerance)
+    with pytest.raises(RuntimeError):  # a second derivative would silently miss d cos / dx
+        (gradient,) = torch.autograd.grad(sine(x).sum(), x, create_graph=True)
+        gradient.sum().backward()
+
+
+def test_bf16_training_precision_reaches_the_cnn_only_and_only_in_training():
+    rng = np.random.default_rng(5)
+    spec = MainNetworkSpec.for_state_grid(DUBINS, patch=(4, 4))
+    torch.manual_seed(0)
+    model = CBFModel(ModelConfig("orn", spec, SMALL))
+    sdf = random_sdf(rng, 3, (12, 12), 0.1).float()
+    full = {k: v.detach() for k, v in model.emit(sdf).items()}  # train mode, float32
+    dtypes: list[torch.dtype] = []
+    model.hypernetwork.encoder[0].register_forward_hook(lambda module, args, out: dtypes.append(out.dtype))
+    model.hypernetwork.training_precision = "bf16"
+    with torch.no_grad():  # no_grad leaves the mode, hence the precision, as it is
+        reduced = model.emit(sdf)
+    assert dtypes == [torch.bfloat16]
+    for name, tensor in reduced.items():
+        assert tensor.dtype == torch.float32, name  # Θ stays float32
+        assert float((tensor - full[name]).norm() / full[name].norm()) < 0.05, name
+    model.eval()
+    evaluated = model.emit(sdf)
+    assert dtypes[-1] == torch.float32
+    for name, tensor in evaluated.items():
+        torch.testing.assert_close(tensor, full[name], rtol=0, atol=1e-6)
