@@ -121,7 +121,10 @@ class BatchSource:
         generator = torch.Generator().manual_seed(_seed_of(step.seed, POINTS, step.epoch, step.index))
         # One subset per slot of the global batch, drawn for all slots, so that it does not depend on W.
         keys = torch.rand((len(step.positions), total), generator=generator)
-        index = keys.argsort(dim=1)[self.rank :: self.world_size, : self.points_per_sample]  # (b, N)
+        # The N smallest keys (a top-k, not a full argsort: 1/4 of the CPU at paper size); their order is
+        # immaterial, every loss is a mean over the points.
+        smallest = keys[self.rank :: self.world_size].topk(self.points_per_sample, dim=1, largest=False, sorted=False)
+        index = smallest.indices  # (b, N)
         states = self.patch_states[index]  # (b, N, n)
         return Batch(
             mine,
