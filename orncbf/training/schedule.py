@@ -16,8 +16,12 @@ def learning_rate(base: float, milestones: Sequence[int], gamma: float, epoch: i
     return base * gamma ** sum(1 for m in milestones if m <= epoch)
 
 
-def make_adam(parameters: Iterable[torch.nn.Parameter], lr: float, weight_decay: float = 0.0) -> torch.optim.Adam:
-    return torch.optim.Adam(parameters, lr=lr, weight_decay=weight_decay)
+def make_adam(
+    parameters: Iterable[torch.nn.Parameter], lr: float, weight_decay: float = 0.0, *, fused: bool = False
+) -> torch.optim.Adam:
+    """Adam; `fused` runs one kernel over all parameters (on a CPU ~5× faster than torch's default per-tensor
+    loop at paper size, docs/benchmarks.md; the same update up to rounding)."""
+    return torch.optim.Adam(parameters, lr=lr, weight_decay=weight_decay, fused=fused)
 
 
 def set_learning_rate(optimizer: torch.optim.Optimizer, lr: float) -> None:
