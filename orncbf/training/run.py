@@ -35,6 +35,7 @@ from orncbf.training.collective import Collective, SingleProcess
 from orncbf.training.geometry import DatasetGeometry
 from orncbf.training.log import EpochLog
 from orncbf.training.loop import NonFiniteLossError, StepConfig, epoch_record, train_epoch, validate
+from orncbf.training.precision import PrecisionError, resolve_precision
 from orncbf.training.schedule import learning_rate, make_adam, set_learning_rate
 
 if TYPE_CHECKING:
@@ -43,9 +44,10 @@ if TYPE_CHECKING:
     from schemas.train import TrainSpec
 
 BEST, LAST = "best", "last"
-# Fields of the train spec that do not change the weights computed; a resume may change them
-# (calibration runs again at the end of every run).
-RESUMABLE_CHANGES = ("num_workers", "device", "tensorboard", "calibration")
+# Fields of the train spec that do not change the weights computed, or change them only by
+# rounding (device, precision); a resume may change them (calibration runs again at the end of
+# every run).
+RESUMABLE_CHANGES = ("num_workers", "device", "precision", "tensorboard", "calibration")
 
 
 class TrainingError(ValueError):
@@ -98,9 +100,17 @@ def fit(
     out = Path(out)
     plan = check_run(spec, reader, out, resume, allow_dynamics_import)
     geometry, train_positions, val_positions = plan.geometry, plan.train_positions, plan.val_positions
+    try:
+        precision = resolve_precision(spec.precision, device)
+    except PrecisionError as error:
+        raise TrainingError(str(error)) from None
     torch.manual_seed(spec.seed)  # the same initial weights on every worker
     model = CBFModel(model_config(spec, geometry))
-    optimizer = make_adam(model.parameters(), spec.optimizer.lr, spec.optimizer.weight_decay)
+    model.hypernetwork.training_precision = precision
+    # Fused Adam on CPUs only: on CUDA it wants its step counts on the device, which a resumed
+    # optimizer state (loaded on the CPU, `_move_optimizer_state`) does not give it.
+    fused = device.type == "cpu"
+    optimizer = make_adam(model.parameters(), spec.optimizer.lr, spec.optimizer.weight_decay, fused=fused)
     start, best_loss = 0, math.inf
     if resume:
         checkpoint, state = load_training_state(resolve_checkpoint(out / LAST))
@@ -148,7 +158,7 @@ def fit(
             )
             seconds = time.perf_counter() - began
             samples = sum(len(s.positions) for s in steps)
-            record = epoch_record(epoch, lr, train_loss, validation, seconds, samples)
+            record = {**epoch_record(epoch, lr, train_loss, validation, seconds, samples), "precision": precision}
             records.append(record)
             if bad := non_finite_tensors(model.state_dict()):  # every worker holds the same weights
                 raise TrainingError(
