@@ -283,17 +283,18 @@ def main_network(features: torch.Tensor, params: dict[str, torch.Tensor]) -> tor
     """z for a batch of observations, each with its own Θ.
 
     features (B, N, F); params {"layers.k.weight": (B, out, in), "layers.k.bias": (B, out)};
-    returns (B, N). One batched matmul per layer, no loop over the batch.
+    returns (B, N). One batched matmul per layer, no loop over the batch, the points on the
+    activations' last axis (W·a rather than a·Wᵀ: a few % less CPU per paper-size step).
     """
     depth = len(params) // 2
-    a = features  # (B, N, F)
+    a = features.transpose(1, 2)  # (B, F, N)
     for k in range(depth):
         weight = params[f"layers.{k}.weight"]  # (B, out, in)
         bias = params[f"layers.{k}.bias"]  # (B, out)
-        a = torch.baddbmm(bias.unsqueeze(1), a, weight.transpose(1, 2))  # (B, N, out)
+        a = torch.baddbmm(bias.unsqueeze(2), weight, a)  # (B, out, N)
         if k < depth - 1:
             a = sine(a)
-    return a.squeeze(-1)  # (B, N)
+    return a.squeeze(1)  # (B, N)
 
 
 # --- hypernetwork --------------------------------------------------------------------
