@@ -109,10 +109,10 @@ class TrainSpec(StrictModel):
         default=256, ge=0, description="random points inside occupied cells per validation sample (orn check)"
     )
     model: ModelOptions = ModelOptions()
-    precision: Literal["auto", "float32", "bf16"] = Field(
-        default="auto",
-        description="of the hypernetwork's CNN while training (bf16 autocast; Θ, the main network and the loss "
-        "stay float32); auto: bf16 on a CPU with native BF16, float32 elsewhere",
+    precision: Literal["float32", "bf16"] = Field(
+        default="float32",
+        description="of the hypernetwork's CNN while training: bf16 autocast (Θ, the main network and the loss "
+        "stay float32), on a device with native bf16 only",
     )
     calibration: CalibrationSpec | None = Field(
         default=CalibrationSpec(), description="the safety margin chosen after training; null: none (δ = 0)"

@@ -1,18 +1,17 @@
-"""The hypernetwork's training precision: what a spec's `precision` means on this device.
+"""The hypernetwork's training precision: whether this device can take a spec's `precision`.
 
 bf16 autocast of the CNN stages pays only where the hardware computes in bf16 (CPUs with
-AVX512-BF16 or AMX, CUDA devices that support it); elsewhere oneDNN emulates it, slower
-than float32. `auto` picks bf16 only where it was measured to pay and to keep the
-validation metrics (a CPU with native BF16, docs/benchmarks.md), float32 elsewhere.
+AVX512-BF16 or AMX, CUDA devices that support it); elsewhere bf16 is emulated (not measured
+here, not expected to pay), so a bf16 run there is refused rather than slowed. float32 stays the
+default: at equal epochs bf16 costs a little validation loss and, with a quarter of the
+points, some false-safe rate (docs/benchmarks.md, "Training, paper size: the step itself").
 """
 
 from __future__ import annotations
 
 import torch
 
-from orncbf.model import Precision
-
-REQUESTS = ("auto", "float32", "bf16")
+from orncbf.model import PRECISIONS, Precision
 
 
 class PrecisionError(ValueError):
@@ -29,18 +28,13 @@ def native_bf16(device: torch.device) -> bool:
     return False
 
 
-def resolve_precision(requested: str, device: torch.device) -> Precision:
-    """float32 or bf16 for `requested` ('auto', 'float32' or 'bf16') on `device`."""
-    if requested not in REQUESTS:
-        raise PrecisionError(f"precision must be one of {list(REQUESTS)}, got {requested!r}")
-    if requested == "float32":
-        return "float32"
-    native = native_bf16(device)
-    if requested == "auto":
-        return "bf16" if native and device.type == "cpu" else "float32"
-    if not native:
+def check_precision(precision: str, device: torch.device) -> Precision:
+    """`precision` ('float32' or 'bf16') if `device` can train in it; PrecisionError otherwise."""
+    if precision not in PRECISIONS:
+        raise PrecisionError(f"precision must be one of {list(PRECISIONS)}, got {precision!r}")
+    if precision == "bf16" and not native_bf16(device):
         raise PrecisionError(
             f"precision = 'bf16' needs native bf16 on the training device ({device.type}: a CPU with "
-            "AVX512-BF16 or AMX, or a CUDA device with bf16); this one has none, use 'auto' or 'float32'"
+            "AVX512-BF16 or AMX, or a CUDA device with bf16); this one has none, use 'float32'"
         )
-    return "bf16"
+    return "bf16" if precision == "bf16" else "float32"

@@ -35,7 +35,7 @@ from orncbf.training.collective import Collective, SingleProcess
 from orncbf.training.geometry import DatasetGeometry
 from orncbf.training.log import EpochLog
 from orncbf.training.loop import NonFiniteLossError, StepConfig, epoch_record, train_epoch, validate
-from orncbf.training.precision import PrecisionError, resolve_precision
+from orncbf.training.precision import PrecisionError, check_precision
 from orncbf.training.schedule import learning_rate, make_adam, set_learning_rate
 
 if TYPE_CHECKING:
@@ -101,7 +101,7 @@ def fit(
     plan = check_run(spec, reader, out, resume, allow_dynamics_import)
     geometry, train_positions, val_positions = plan.geometry, plan.train_positions, plan.val_positions
     try:
-        precision = resolve_precision(spec.precision, device)
+        precision = check_precision(spec.precision, device)
     except PrecisionError as error:
         raise TrainingError(str(error)) from None
     torch.manual_seed(spec.seed)  # the same initial weights on every worker

@@ -19,6 +19,7 @@ def test_the_defaults_are_the_paper_s():
     assert (spec.loss.name, spec.loss.alpha, spec.loss.beta) == ("rwmse", 1.0, 1.0)
     assert spec.variant == "orn" and spec.points_per_sample is None
     assert spec.model.main.inputs == "normalised"
+    assert spec.precision == "float32"
 
 
 def test_every_problem_is_listed_with_field_and_value():
