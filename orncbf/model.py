@@ -273,8 +273,9 @@ class _NumpySine(torch.autograd.Function):
 
 
 def sine(x: torch.Tensor) -> torch.Tensor:
-    """sin(x), numpy's kernels for CPU float32/float64 tensors (once differentiable), torch.sin otherwise."""
-    if x.device.type == "cpu" and x.dtype in (torch.float32, torch.float64):
+    """sin(x), numpy's kernels for CPU float32/float64 tensors (once differentiable), torch.sin otherwise
+    and under `torch.compile` (whose generated CPU code vectorises sin itself)."""
+    if x.device.type == "cpu" and x.dtype in (torch.float32, torch.float64) and not torch.compiler.is_compiling():
         return _NumpySine.apply(x)
     return torch.sin(x)
 

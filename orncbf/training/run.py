@@ -32,6 +32,7 @@ from orncbf.model import CBFModel, HyperNetworkConfig, ModelConfig
 from orncbf.training.batches import BatchSource, split_positions
 from orncbf.training.calibration import CalibrationError, calibrate_run
 from orncbf.training.collective import Collective, SingleProcess
+from orncbf.training.compiled import CompileError, check_compilable, compile_training_forward
 from orncbf.training.geometry import DatasetGeometry
 from orncbf.training.log import EpochLog
 from orncbf.training.loop import NonFiniteLossError, StepConfig, epoch_record, train_epoch, validate
@@ -47,7 +48,7 @@ BEST, LAST = "best", "last"
 # Fields of the train spec that do not change the weights computed, or change them only by
 # rounding (device, precision); a resume may change them (calibration runs again at the end of
 # every run).
-RESUMABLE_CHANGES = ("num_workers", "device", "precision", "tensorboard", "calibration")
+RESUMABLE_CHANGES = ("num_workers", "device", "precision", "compile", "tensorboard", "calibration")
 
 
 class TrainingError(ValueError):
@@ -102,7 +103,9 @@ def fit(
     geometry, train_positions, val_positions = plan.geometry, plan.train_positions, plan.val_positions
     try:
         precision = check_precision(spec.precision, device)
-    except PrecisionError as error:
+        if spec.compile:
+            check_compilable(device, collective.world_size)
+    except (PrecisionError, CompileError) as error:
         raise TrainingError(str(error)) from None
     torch.manual_seed(spec.seed)  # the same initial weights on every worker
     model = CBFModel(model_config(spec, geometry))
@@ -119,6 +122,8 @@ def fit(
         start, best_loss = state.epoch + 1, math.inf if state.best_val_loss is None else state.best_val_loss
     model.to(device)
     _move_optimizer_state(optimizer, device)
+    if spec.compile:
+        compile_training_forward(model)
     trained = collective.wrap(model)
     log = None
     if collective.rank == 0:
