@@ -1,6 +1,6 @@
 """Training throughput and what makes an epoch faster without hurting validation.
 
-    python bench/train_throughput.py [--store URI] [--epochs K] [--compile] [--json OUT]
+    python bench/train_throughput.py [--store URI] [--epochs K] [--json OUT]
 
 1. epoch: one epoch on a fixed store, the library's batched main network against a
    straightforward implementation that runs the main network sample by sample with
@@ -9,10 +9,11 @@
 2. paper step: one optimizer step of the paper's Dubins setting (batch 16, 100×100 SDF,
    16×16×30 points, the 4-stage CNN) on synthetic targets, both ways, and the epoch time
    it implies for 20,000 samples (1,250 steps) against the paper's ~18 s on an RTX 3090.
-3. speed-ups: K epochs each of the baseline, a random quarter of the patch points per
-   step, a leaner hypernetwork head (latent 64 instead of 256), and with --compile
-   `torch.compile` of the model; s/epoch and validation metrics after the same epochs
-   (--candidates picks which).
+3. speed-ups: K epochs each of the baseline (float32), a random quarter of the patch points per
+   step, a leaner hypernetwork head (latent 64 instead of 256), bf16 autocast of the
+   hypernetwork's CNN (`precision: bf16`) and `torch.compile` of the training forward
+   (`compile: true`), each alone and with a quarter of the points; s/epoch and validation
+   metrics after the same epochs (--candidates picks which).
 5. paper points: the paper's step with every one of the 7,680 points against a random
    half (3,840) and quarter (1,920) (`points_per_sample`, as in 3.), side by side in one
    process, steps interleaved so that all see the same load; CPU and wall seconds per step.
@@ -80,6 +81,7 @@ def base_spec(**overrides: Any) -> dict[str, Any]:
         "val_fraction": 0.25,
         "optimizer": {"lr": 1e-4},
         "device": "cpu",
+        "precision": "float32",  # the candidates below say where they change it
         "tensorboard": False,
     }
     spec.update(overrides)
@@ -305,31 +307,17 @@ def paper_points(
     return figures
 
 
-def short_run(store: str, epochs: int, label: str, overrides: dict[str, Any], compile_model: bool = False) -> dict:
+def short_run(store: str, epochs: int, label: str, overrides: dict[str, Any]) -> dict:
     from orncbf.store import DatasetReader
     from orncbf.training import fit
     from schemas.train import parse_train_spec
 
     torch.set_num_threads(1)
     spec = parse_train_spec(base_spec(epochs=epochs, **overrides))
-    import orncbf.training.run as run_module
-
-    original = run_module.CBFModel
-
-    def compiled(config: Any) -> Any:
-        model = original(config)
-        model.forward = torch.compile(model.forward, dynamic=False)  # type: ignore[method-assign]
-        return model
-
     with tempfile.TemporaryDirectory() as out:
-        if compile_model:
-            setattr(run_module, "CBFModel", compiled)  # noqa: B010 - the bench swaps in a compiled model
-        try:
-            began = time.perf_counter()
-            records = fit(spec, DatasetReader(store), out, progress=False).records
-            total = time.perf_counter() - began
-        finally:
-            setattr(run_module, "CBFModel", original)  # noqa: B010
+        began = time.perf_counter()
+        records = fit(spec, DatasetReader(store), out, progress=False).records
+        total = time.perf_counter() - began
         between = between_heading_nodes(Path(out) / "last", store, spec.val_fraction, spec.seed)
     last = records[-1]
     return {
@@ -406,13 +394,13 @@ def mean_over_seeds(rows: list[dict[str, Any]]) -> dict[str, Any]:
     return averaged
 
 
-def short_runs(store: str, epochs: int, label: str, overrides: dict[str, Any], seeds: list[int], **kw: Any) -> dict:
-    rows = [{**short_run(store, epochs, label, {**overrides, "seed": seed}, **kw), "seed": seed} for seed in seeds]
+def short_runs(store: str, epochs: int, label: str, overrides: dict[str, Any], seeds: list[int]) -> dict:
+    rows = [{**short_run(store, epochs, label, {**overrides, "seed": seed}), "seed": seed} for seed in seeds]
     return {**mean_over_seeds(rows), "per_seed": rows}
 
 
 SECTIONS = ("epoch", "paper", "speedups", "features", "paper-points")
-CANDIDATES = ("baseline", "points", "half", "lean")
+CANDIDATES = ("baseline", "points", "half", "lean", "bf16", "points-bf16", "compile", "points-compile")
 
 
 def main() -> int:
@@ -424,7 +412,6 @@ def main() -> int:
     parser.add_argument("--seeds", type=int, nargs="+", default=[0], help="seeds of each short run (averaged)")
     parser.add_argument("--sections", nargs="+", choices=SECTIONS, default=list(SECTIONS))
     parser.add_argument("--variants", nargs="+", choices=("orn", "on"), default=["orn"], help="for the featurisation")
-    parser.add_argument("--compile", action="store_true", help="also try torch.compile (minutes to compile on CPU)")
     parser.add_argument(
         "--candidates", nargs="+", choices=CANDIDATES, default=["baseline", "points", "lean"], help="of 3."
     )
@@ -469,11 +456,19 @@ def main() -> int:
             "points": (f"points {points // 4}/{points}", {"points_per_sample": points // 4}),
             "half": (f"points {points // 2}/{points}", {"points_per_sample": points // 2}),
             "lean": ("lean head (latent 64)", {"model": {"hyper": {"latent_dim": 64}}}),
+            "bf16": ("bf16 hypernetwork CNN", {"precision": "bf16"}),
+            "points-bf16": (
+                f"points {points // 4}/{points}, bf16",
+                {"points_per_sample": points // 4, "precision": "bf16"},
+            ),
+            "compile": ("torch.compile", {"compile": True}),
+            "points-compile": (
+                f"points {points // 4}/{points}, torch.compile",
+                {"points_per_sample": points // 4, "compile": True},
+            ),
         }
         candidates = [known[name] for name in args.candidates]
         runs = [short_runs(store, args.epochs, label, overrides, args.seeds) for label, overrides in candidates]
-        if args.compile:
-            runs.append(short_runs(store, args.epochs, "torch.compile", {}, args.seeds, compile_model=True))
         print_table(runs, ["label", "seconds_per_epoch_median", *METRICS, "val_occupied_nonnegative"])
         results["speedups"] = runs
 
