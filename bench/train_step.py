@@ -1,14 +1,15 @@
 """The paper-size training step: where its CPU time goes, and what makes it cheaper.
 
-    taskset -c 1 python bench/train_step.py [--repeats 10] [--variants knobs|compile] [--json OUT]
+    taskset -c 1 python bench/train_step.py [--repeats 10] [--variants knobs|compile|trainer] [--json OUT]
 
 The paper's Dubins step at a quarter of its points (batch 16, 100×100 SDF, 1,920 of the
 16×16×30 patch points per sample drawn at random each step, the default model, Adam at
 lr 1e-4, synthetic targets), on one torch thread; CPU seconds are process time.
 
-1. profile: the baseline step cut into its stages (point draw; the hypernetwork's CNN and
-   latent, its head, the main network over the points with d̂ and the loss, each forward
-   and backward; the optimizer), median CPU ms over the repeats.
+1. profile: a step cut into its stages (point draw; the hypernetwork's CNN and latent, its
+   head, the main network over the points with d̂ and the loss, each forward and backward;
+   the optimizer), median CPU ms over the repeats: the baseline, and the library's float32
+   and bf16 steps written in knobs.
 2. variants: one knob at a time, then combinations, each with its own model and optimizer,
    stepped in turns so that all see the same load: bf16 autocast of the CNN stages (the
    head, hence Θ, the main network's sines and the loss stay float32), channels-last
@@ -16,7 +17,9 @@ lr 1e-4, synthetic targets), on one torch thread; CPU seconds are process time.
    of the main network's matmuls, Adam's foreach and fused kernels, a top-k point draw
    instead of a full argsort, and the trainer's step as the library now takes it; with
    --variants compile, `torch.compile` of the main network or of the whole forward beside
-   the baseline (compile time reported apart, not in the step).
+   the baseline (compile time reported apart, not in the step); with --variants trainer,
+   the baseline and the trainer's step only (float32/bf16, eager/compiled), fewer models
+   interleaved, so fewer cache misses between them.
 """
 
 from __future__ import annotations
@@ -257,13 +260,20 @@ def side_by_side(problem: Problem, variants: list[Knobs], repeats: int) -> dict[
     return {"load_before": load_before, "load_after": os.getloadavg(), "steps": repeats, "variants": rows}
 
 
+# The library's step in knobs: float32 and bf16 (the library also takes channels-last inputs under bf16).
+NEUTRAL = Knobs(sine="numpy", points_last=True, adam="fused", draw="topk")
+REDUCED = replace(NEUTRAL, precision="bf16", channels_last=True)
+
+
 def variant_list(which: str) -> list[Knobs]:
-    """`knobs`: each knob alone and combined; `compile`: torch.compile beside the baseline and the trainer's step."""
+    """`knobs`: each knob alone and combined; `compile`: torch.compile beside the baseline and the trainer's
+    step; `trainer`: the baseline and the trainer's step in its four settings (precision × compile)."""
     library = [Knobs(library=True, adam="fused", draw="topk", precision=p) for p in ("float32", "bf16")]
-    best = Knobs(precision="bf16", sine="numpy", adam="fused", draw="topk")
+    library_compiled = [replace(knobs, compile="model") for knobs in library]
+    if which == "trainer":  # few variants: less of the cache thrashing that many interleaved models cause
+        return [BASELINE, *library, *library_compiled]
     if which == "compile":
-        compiled = [Knobs(compile="main"), Knobs(compile="model"), replace(best, sine="torch", compile="main")]
-        library_compiled = [replace(knobs, compile="model") for knobs in library]
+        compiled = [Knobs(compile="main"), Knobs(compile="model")]
         return [BASELINE, *library, *compiled, *library_compiled]
     alone = [
         BASELINE,
@@ -276,17 +286,17 @@ def variant_list(which: str) -> list[Knobs]:
         Knobs(adam="fused"),
         Knobs(draw="topk"),
     ]
-    combined = [best, replace(best, channels_last=True), replace(best, points_last=True)]
-    combined.append(replace(best, channels_last=True, points_last=True))
-    float32_rest = [replace(best, precision="float32")]
-    return alone + combined + float32_rest + library
+    return [*alone, NEUTRAL, replace(NEUTRAL, precision="bf16"), REDUCED, *library]
 
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--repeats", type=int, default=10, help="timed steps per variant (after one warm-up)")
     parser.add_argument(
-        "--variants", choices=("knobs", "compile"), default="knobs", help="of 2.; compile takes minutes per variant"
+        "--variants",
+        choices=("knobs", "compile", "trainer"),
+        default="knobs",
+        help="of 2.; compile takes minutes per compiled variant",
     )
     parser.add_argument("--sections", nargs="+", choices=("profile", "variants"), default=["profile", "variants"])
     parser.add_argument("--json", type=Path, help="write every figure here")
@@ -296,7 +306,7 @@ def main() -> int:
     results: dict[str, Any] = {"torch": torch.__version__, "threads": 1, "affinity": sorted(os.sched_getaffinity(0))}
     print(f"torch {torch.__version__}, one thread, CPUs {results['affinity']}, load {os.getloadavg()}")
     if "profile" in args.sections:
-        for knobs in (BASELINE, Knobs(precision="bf16", sine="numpy", adam="fused", draw="topk")):
+        for knobs in (BASELINE, NEUTRAL, REDUCED):
             print(f"\n1. where a step's CPU time goes ({knobs.label()}), median ms over {args.repeats} steps")
             stages = profile(problem, knobs, args.repeats)
             for name, ms in stages.items():

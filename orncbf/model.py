@@ -27,7 +27,7 @@ would not); a LayerNorm'd latent; one linear head whose outputs are exactly Θ.
 
 Precision. While training, the CNN stages and the latent layer may compute in bfloat16
 (`HyperNetwork.training_precision`, set by the trainer: on CPUs with native BF16 it takes
-~35 % off their forward and backward, docs/benchmarks.md). The head, hence Θ, the main
+~40 % off their forward and backward, docs/benchmarks.md). The head, hence Θ, the main
 network's sines (sin(ω0·…) is precision sensitive) and the loss stay in the parameters'
 dtype, and evaluation (eval mode: validation, calibration, payloads) always runs in full
 precision, the model a robot runs.
@@ -255,7 +255,7 @@ class _NumpySine(torch.autograd.Function):
     """sin(x) through numpy's vectorised kernels, cos(x) kept for the backward.
 
     torch's CPU sin is not vectorised here (2.4 ms for 16×1,920×32 floats on one thread,
-    numpy 0.9 ms, docs/benchmarks.md), and the sines are a fifth of a paper-size step.
+    numpy 0.9 ms, docs/benchmarks.md), and the sines were a sixth of a paper-size step.
     """
 
     @staticmethod

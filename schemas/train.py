@@ -117,7 +117,7 @@ class TrainSpec(StrictModel):
     compile: bool = Field(
         default=False,
         description="torch.compile the training forward (one process; on a CPU it needs a C++ compiler); "
-        "the compile takes minutes once per run",
+        "a compile of 20-65 s per run and batch shape on this project's CPU",
     )
     calibration: CalibrationSpec | None = Field(
         default=CalibrationSpec(), description="the safety margin chosen after training; null: none (δ = 0)"

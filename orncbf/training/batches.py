@@ -121,7 +121,7 @@ class BatchSource:
         generator = torch.Generator().manual_seed(_seed_of(step.seed, POINTS, step.epoch, step.index))
         # One subset per slot of the global batch, drawn for all slots, so that it does not depend on W.
         keys = torch.rand((len(step.positions), total), generator=generator)
-        # The N smallest keys (a top-k, not a full argsort: 1/4 of the CPU at paper size); their order is
+        # The N smallest keys (a top-k, not a full argsort: ~0.3 of the draw's CPU at paper size); their order is
         # immaterial, every loss is a mean over the points.
         smallest = keys[self.rank :: self.world_size].topk(self.points_per_sample, dim=1, largest=False, sorted=False)
         index = smallest.indices  # (b, N)

@@ -2,10 +2,10 @@
 
 Inductor fuses the main network's sines, their backward and the elementwise tail (d̂, the
 loss) into generated loops, and the CNN's pointwise ops into their neighbours: a paper-size
-float32 step takes ~0.6 of the eager library step on one CPU thread, the same numbers up to
-rounding (docs/benchmarks.md, "Training, paper size: the step itself"). The price is the
-compile, 0.5–1.5 min on two loaded cores, once per run and batch shape (the last, smaller batch of an
-epoch is one more) and far less from inductor's on-disk cache on a rerun. Only the module's
+float32 step takes 0.70–0.87 of the eager library step on one CPU thread, the same numbers up
+to rounding (docs/benchmarks.md, "Training, paper size: the step itself"). The price is the
+compile, 20–65 s here, once per run and batch shape (the last, smaller batch of an epoch is
+one more), less from inductor's on-disk cache on a rerun. Only the module's
 `__call__` is compiled: validation, calibration and payloads call `emit`/`evaluate` eagerly.
 """
 
