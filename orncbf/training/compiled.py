@@ -12,7 +12,6 @@ one more), less from inductor's on-disk cache on a rerun. Only the module's
 from __future__ import annotations
 
 import importlib.util
-import os
 import shutil
 
 import torch
@@ -29,13 +28,20 @@ def check_compilable(device: torch.device, world_size: int) -> None:
         raise CompileError(
             f"compile = true trains one process only (this run has {world_size} workers); set compile: false"
         )
-    if device.type == "cpu" and not any(shutil.which(c) for c in (os.environ.get("CXX"), "g++", "c++", "clang++") if c):
+    if device.type == "cpu" and not any(shutil.which(c) for c in inductor_cpp_compilers()):
         raise CompileError(
-            "compile = true needs a C++ compiler for torch.compile on the CPU (g++, c++ or clang++ on PATH, "
-            "or CXX); install one or set compile: false"
+            "compile = true needs a C++ compiler for torch.compile on the CPU (inductor looks for "
+            f"{' or '.join(inductor_cpp_compilers())}); install one or set compile: false"
         )
     if device.type == "cuda" and importlib.util.find_spec("triton") is None:
         raise CompileError("compile = true on CUDA needs triton (pip install triton); install it or set compile: false")
+
+
+def inductor_cpp_compilers() -> list[str]:
+    """The compilers inductor's CPU backend tries, in its own configuration ($CXX, else g++ on Linux)."""
+    from torch._inductor import config
+
+    return [c for c in config.cpp.cxx if c]
 
 
 def compile_training_forward(model: nn.Module) -> None:

@@ -42,6 +42,7 @@ def test_compile_without_a_cpp_compiler_is_refused_in_one_line(reader, tmp_path,
         fit(parse_train_spec(tiny_spec(epochs=1, compile=True)), reader, tmp_path, progress=False)
     message = str(caught.value)
     assert "\n" not in message and message.startswith("compile = true needs a C++ compiler")
+    assert f"inductor looks for {' or '.join(compiled_module.inductor_cpp_compilers())})" in message
     assert message.endswith("set compile: false")
     assert not (tmp_path / "last").exists()
 
