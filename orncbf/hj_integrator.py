@@ -22,6 +22,12 @@ the same formulas sliced per axis (`upwind="orncbf"`, several times less CPU per
 A coefficient that varies along some axes only (Dubins: θ; double integrator: vx, vy)
 is kept with size 1 along the others, so a step reads θ-long vectors, not grid arrays.
 
+Transport dims. Along a dim no control moves (px, py of both robots) α_i = |f_i|, and the
+Lax-Friedrichs term f_i (p⁻ + p⁺)/2 + |f_i| (p⁺ − p⁻)/2 is exactly f_i p⁺ where f_i > 0 and
+f_i p⁻ elsewhere; the sliced kernel computes that one derivative (`orncbf.upwind.weno3_upwind`,
+one WENO blend instead of two): equal to float32 rounding, 1.2–1.45× less CPU per
+double-integrator step (docs/benchmarks.md).
+
 Layout. With the sliced kernel the steps run on the array transposed so that px, py are
 the last axes, (θ, px, py) or (vx, vy, px, py): XLA vectorises along the innermost axis,
 and 100 positional nodes fill 16-lane vectors where 30 headings leave half a vector to a
@@ -41,24 +47,36 @@ import numpy as np
 from orncbf.dynamics import ControlAffineDynamics
 from orncbf.grid import StateGrid
 from orncbf.solver_settings import Upwind
-from orncbf.upwind import weno3
+from orncbf.upwind import weno3, weno3_upwind
 
 Coefficient = Any  # a jax array broadcastable to the grid, a Python float, or None for zero
 
 
+def _shrink(array: np.ndarray) -> np.ndarray:
+    """The array with size 1 along every axis it does not vary on (it broadcasts back)."""
+    for axis in range(array.ndim):
+        first = np.take(array, [0], axis=axis)
+        if np.all(array == first):
+            array = first
+    return array
+
+
 def _compact(array: np.ndarray) -> Coefficient:
-    """None if all zero, a float if constant, else a float32 device array of size 1 along
-    every axis it does not vary on (it broadcasts against the grid)."""
+    """None if all zero, a float if constant, else a float32 device array, shrunk."""
     if not np.any(array):
         return None
     flat = array.reshape(-1)
     if np.all(flat == flat[0]):
         return float(flat[0])
-    for axis in range(array.ndim):
-        first = np.take(array, [0], axis=axis)
-        if np.all(array == first):
-            array = first
-    return jnp.asarray(array, dtype=jnp.float32)
+    return jnp.asarray(_shrink(array), dtype=jnp.float32)
+
+
+def _compact_mask(mask: np.ndarray) -> Any:
+    """A boolean mask as a Python bool if constant, else a boolean device array, shrunk."""
+    flat = mask.reshape(-1)
+    if np.all(flat == flat[0]):
+        return bool(flat[0])
+    return jnp.asarray(_shrink(mask))
 
 
 class FusedLaxFriedrichs:
@@ -89,6 +107,13 @@ class FusedLaxFriedrichs:
         self.lower = [_compact(lower[..., j]) for j in range(m)]
         self.upper = [_compact(upper[..., j]) for j in range(m)]
         self.dissipation = [_compact(dissipation[..., i]) for i in range(n)]
+        # Dims no control moves (px, py of both robots), with where their drift points forward:
+        # the sliced kernel computes only the one-sided derivative the drift selects there.
+        self.transport: dict[int, Any] = {
+            i: _compact_mask(drift[..., i] > 0)
+            for i in range(n)
+            if self.sliced_weno3 and self.drift[i] is not None and all(g is None for g in self.jacobian[i])
+        }
         # hj's CFL bound: Δt = CFL / max_x Σ_i α_i(x) / Δx_i (its dissipation is state-only here)
         self.time_step = float(cfl / np.max(np.sum(dissipation / np.asarray(grid.spacings), axis=-1)))
         self.hj_grid = grid.to_hj()
@@ -98,11 +123,12 @@ class FusedLaxFriedrichs:
         self.order = _RK_ORDER[accuracy_settings.time_integrator.__name__]
 
     def upwind_derivatives(self, values: jax.Array) -> tuple[list[Any], list[Any]]:
-        """(p⁻_i, p⁺_i) per state dim i, each shaped like `values` (in the layout)."""
+        """(p⁻_i, p⁺_i) per state dim i, each shaped like `values` (in the layout); None for the
+        transport dims of the sliced kernel, whose one derivative `rate` takes itself."""
         if self.sliced_weno3:
             pairs = [
-                weno3(values, self.derivative_axes[i], spacing, i in self.periodic_dims)
-                for i, spacing in enumerate(self.spacings)
+                (None, None) if i in self.transport else weno3(values, axis, spacing, i in self.periodic_dims)
+                for i, (axis, spacing) in enumerate(zip(self.derivative_axes, self.spacings, strict=True))
             ]
             return [left for left, _ in pairs], [right for _, right in pairs]
         left, right = self.hj_grid.upwind_grad_values(self.upwind_scheme, values)  # (*shape, n) each
@@ -117,6 +143,13 @@ class FusedLaxFriedrichs:
         for i, (drift_i, jacobian_i, alpha_i) in enumerate(
             zip(self.drift, self.jacobian, self.dissipation, strict=True)
         ):
+            if i in self.transport:
+                # No control along dim i, so α_i = |f_i| and the Lax-Friedrichs term is exact
+                # upwinding: f_i (p⁻ + p⁺)/2 + |f_i| (p⁺ − p⁻)/2 = f_i p⁺ if f_i > 0, else f_i p⁻.
+                axis, periodic = self.derivative_axes[i], i in self.periodic_dims
+                upwind = weno3_upwind(values, axis, self.spacings[i], periodic, self.transport[i])
+                hamiltonian = hamiltonian + drift_i * upwind
+                continue
             gradient_i = (left[i] + right[i]) / 2
             if drift_i is not None:
                 hamiltonian = hamiltonian + gradient_i * drift_i

@@ -17,6 +17,8 @@ reciprocal 1/(S + ε)² below: the algebraically equal form left = a0 + (a1 − 
 with q = (S + ε)² made a whole step ~10× slower under XLA on CPU (measured; on one axis alone it
 was not slower, so it is XLA's fusion of the step, not the arithmetic).
 The result equals hj's to float32 rounding (~1e-7 relative; tests compare them).
+
+`weno3_upwind` is the one of the pair that a drift's sign picks, with one blend.
 """
 
 from __future__ import annotations
@@ -52,21 +54,33 @@ def pad(values: Array, axis: int, periodic: bool) -> Array:
     return jnp.concatenate([*lows, values, *highs], axis=axis)
 
 
-def weno3(values: Array, axis: int, spacing: float, periodic: bool) -> tuple[Array, Array]:
-    """(left, right) derivative approximations along `axis`, each shaped like `values`."""
+def _candidates(values: Array, axis: int, spacing: float, periodic: bool) -> tuple[list[Array], list[Array]]:
+    """The slopes a0, a1, a2 at each node and the inverse smoothness r0, r1, r2 of their stencils."""
     n = values.shape[axis]
     padded = pad(values, axis, periodic)  # n + 4 along axis
     slopes = (_along(padded, axis, 1, n + 4) - _along(padded, axis, 0, n + 3)) / spacing  # D, n + 3
     curvature = _along(slopes, axis, 1, n + 3) - _along(slopes, axis, 0, n + 2)  # n + 2
     # 1/(S + ε)² once per node, shared by the left and right weights of its neighbours.
     inverse_smoothness = 1.0 / jnp.square(jnp.square(curvature) + WENO_EPS)
-    r0, r1, r2 = (_along(inverse_smoothness, axis, k, n + k) for k in range(3))
+    r = [_along(inverse_smoothness, axis, k, n + k) for k in range(3)]
     d0, d1, d2, d3 = (_along(slopes, axis, k, n + k) for k in range(4))
-    a0 = -0.5 * d0 + 1.5 * d1
-    a1 = 0.5 * d1 + 0.5 * d2
-    a2 = 1.5 * d2 - 0.5 * d3
+    return [-0.5 * d0 + 1.5 * d1, 0.5 * d1 + 0.5 * d2, 1.5 * d2 - 0.5 * d3], r
+
+
+def weno3(values: Array, axis: int, spacing: float, periodic: bool) -> tuple[Array, Array]:
+    """(left, right) derivative approximations along `axis`, each shaped like `values`."""
+    (a0, a1, a2), (r0, r1, r2) = _candidates(values, axis, spacing, periodic)
     w0, w1 = r0 / 3, 2 * r1 / 3
     left = (w0 * a0 + w1 * a1) / (w0 + w1)
     v1, v2 = 2 * r1 / 3, r2 / 3
     right = (v1 * a1 + v2 * a2) / (v1 + v2)
     return left, right
+
+
+def weno3_upwind(values: Array, axis: int, spacing: float, periodic: bool, forward: Array) -> Array:
+    """The one derivative the flow picks: `right` of `weno3` where `forward` (boolean, broadcast
+    against `values`), else `left`; the same formulas, with one blend instead of two."""
+    (a0, a1, a2), (r0, r1, r2) = _candidates(values, axis, spacing, periodic)
+    outer_weight = jnp.where(forward, r2, r0) / 3
+    inner_weight = 2 * r1 / 3
+    return (outer_weight * jnp.where(forward, a2, a0) + inner_weight * a1) / (outer_weight + inner_weight)

@@ -1,4 +1,5 @@
-"""`orncbf.upwind.weno3` is hj_reachability's WENO3 with its boundary conditions, axis by axis."""
+"""`orncbf.upwind.weno3` is hj_reachability's WENO3 with its boundary conditions, axis by axis, and
+its one-sided form."""
 
 import jax.numpy as jnp
 import numpy as np
@@ -7,7 +8,7 @@ from hj_reachability.finite_differences import upwind_first
 
 from orncbf.dynamics import DoubleIntegrator2D, DubinsCar
 from orncbf.grid import StateGrid
-from orncbf.upwind import weno3
+from orncbf.upwind import weno3, weno3_upwind
 
 
 @pytest.mark.parametrize(
@@ -29,3 +30,15 @@ def test_weno3_equals_hj_on_every_axis(dynamics, shape, resolution, seed):
         scale = float(jnp.abs(hj_left[..., axis]).max())
         np.testing.assert_allclose(np.asarray(left), np.asarray(hj_left[..., axis]), atol=2e-6 * scale)
         np.testing.assert_allclose(np.asarray(right), np.asarray(hj_right[..., axis]), atol=2e-6 * scale)
+
+
+@pytest.mark.parametrize("periodic", [False, True])
+def test_the_one_sided_derivative_is_the_side_the_drift_points_to(periodic):
+    rng = np.random.default_rng(3)
+    values = jnp.asarray(np.sin(np.linspace(0, 7, 11))[None, :, None] + 0.3 * rng.normal(size=(5, 11, 6)), jnp.float32)
+    forward = jnp.asarray(rng.uniform(size=(5, 1, 6)) < 0.5)  # varies along the other axes only, as a drift sign does
+    left, right = weno3(values, 1, 0.3, periodic)
+    upwind = weno3_upwind(values, 1, 0.3, periodic, forward)
+    scale = float(jnp.abs(left).max())
+    np.testing.assert_allclose(np.asarray(upwind), np.asarray(jnp.where(forward, right, left)), atol=1e-6 * scale)
+    assert bool(jnp.any(forward)) and not bool(jnp.all(forward))
