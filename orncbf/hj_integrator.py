@@ -28,6 +28,11 @@ f_i p⁻ elsewhere; the sliced kernel computes that one derivative (`orncbf.upwi
 one WENO blend instead of two): equal to float32 rounding, 1.2–1.45× less CPU per
 double-integrator step (docs/benchmarks.md).
 
+Positional edges (`SolverSettings.position_boundary`). The ghost nodes beyond px, py are
+hj's extrapolation of V away from zero by default; the sliced kernel can instead extend V
+by fixed offsets from its edge values: zero ("constant") or the steps of hj's
+extrapolation of F ("along_failure"), computed from F once per step (`ghosts`).
+
 Layout. With the sliced kernel the steps run on the array transposed so that px, py are
 the last axes, (θ, px, py) or (vx, vy, px, py): XLA vectorises along the innermost axis,
 and 100 positional nodes fill 16-lane vectors where 30 headings leave half a vector to a
@@ -46,8 +51,8 @@ import numpy as np
 
 from orncbf.dynamics import ControlAffineDynamics
 from orncbf.grid import StateGrid
-from orncbf.solver_settings import Upwind
-from orncbf.upwind import weno3, weno3_upwind
+from orncbf.solver_settings import PositionBoundary, Upwind
+from orncbf.upwind import PAD, GhostOffsets, ghost_offsets, weno3, weno3_upwind
 
 Coefficient = Any  # a jax array broadcastable to the grid, a Python float, or None for zero
 
@@ -89,6 +94,7 @@ class FusedLaxFriedrichs:
         accuracy_settings: Any,
         cfl: float,
         upwind: Upwind = "orncbf",
+        position_boundary: PositionBoundary = "away_from_zero",
     ) -> None:
         # Our sliced kernel exists for WENO3 only; other presets keep hj's schemes (and its layout).
         self.sliced_weno3 = upwind == "orncbf" and accuracy_settings.upwind_scheme is _hj_weno3()
@@ -119,24 +125,42 @@ class FusedLaxFriedrichs:
         self.hj_grid = grid.to_hj()
         self.spacings = grid.spacings
         self.periodic_dims = grid.periodic_dims
+        self.position_boundary = position_boundary
         self.upwind_scheme = accuracy_settings.upwind_scheme
         self.order = _RK_ORDER[accuracy_settings.time_integrator.__name__]
 
-    def upwind_derivatives(self, values: jax.Array) -> tuple[list[Any], list[Any]]:
+    def ghosts(self, failure: jax.Array) -> list[GhostOffsets | None]:
+        """Per state dim, the ghost nodes' offsets from the ends of V (None: hj's extrapolation):
+        px, py (dims 0, 1) follow `position_boundary`, the other dims hj's (failure in the layout)."""
+        offsets: list[GhostOffsets | None] = [None] * failure.ndim
+        for i in (0, 1):
+            if self.position_boundary == "constant":
+                offsets[i] = ([0.0] * PAD, [0.0] * PAD)
+            elif self.position_boundary == "along_failure":
+                offsets[i] = ghost_offsets(failure, self.derivative_axes[i])
+        return offsets
+
+    def upwind_derivatives(
+        self, values: jax.Array, ghosts: list[GhostOffsets | None] | None = None
+    ) -> tuple[list[Any], list[Any]]:
         """(p⁻_i, p⁺_i) per state dim i, each shaped like `values` (in the layout); None for the
         transport dims of the sliced kernel, whose one derivative `rate` takes itself."""
+        ghosts = ghosts or [None] * values.ndim
         if self.sliced_weno3:
             pairs = [
-                (None, None) if i in self.transport else weno3(values, axis, spacing, i in self.periodic_dims)
+                (None, None)
+                if i in self.transport
+                else weno3(values, axis, spacing, i in self.periodic_dims, ghosts[i])
                 for i, (axis, spacing) in enumerate(zip(self.derivative_axes, self.spacings, strict=True))
             ]
             return [left for left, _ in pairs], [right for _, right in pairs]
         left, right = self.hj_grid.upwind_grad_values(self.upwind_scheme, values)  # (*shape, n) each
         return [left[..., i] for i in range(values.ndim)], [right[..., i] for i in range(values.ndim)]
 
-    def rate(self, values: jax.Array) -> jax.Array:
+    def rate(self, values: jax.Array, ghosts: list[GhostOffsets | None] | None = None) -> jax.Array:
         """Ĥ at every node: dV/dτ in backward time τ = −t (values in the layout)."""
-        left, right = self.upwind_derivatives(values)
+        ghosts = ghosts or [None] * values.ndim
+        left, right = self.upwind_derivatives(values, ghosts)
         hamiltonian: Any = 0.0
         diffusion: Any = 0.0
         switching: list[Any] = [0.0] * len(self.lower)
@@ -147,7 +171,7 @@ class FusedLaxFriedrichs:
                 # No control along dim i, so α_i = |f_i| and the Lax-Friedrichs term is exact
                 # upwinding: f_i (p⁻ + p⁺)/2 + |f_i| (p⁺ − p⁻)/2 = f_i p⁺ if f_i > 0, else f_i p⁻.
                 axis, periodic = self.derivative_axes[i], i in self.periodic_dims
-                upwind = weno3_upwind(values, axis, self.spacings[i], periodic, self.transport[i])
+                upwind = weno3_upwind(values, axis, self.spacings[i], periodic, self.transport[i], ghosts[i])
                 hamiltonian = hamiltonian + drift_i * upwind
                 continue
             gradient_i = (left[i] + right[i]) / 2
@@ -167,16 +191,17 @@ class FusedLaxFriedrichs:
     def step(self, values: jax.Array, failure: jax.Array) -> jax.Array:
         """One TVD-RK step of size Δt backwards, then V ← min(V, F) (hj's formulas; in the layout)."""
         dt = self.time_step
-        v1 = values + dt * self.rate(values)
+        ghosts = self.ghosts(failure)
+        v1 = values + dt * self.rate(values, ghosts)
         if self.order == 1:
             combined = v1
         elif self.order == 2:
-            v2 = v1 + dt * self.rate(v1)
+            v2 = v1 + dt * self.rate(v1, ghosts)
             combined = (values + v2) / 2
         else:
-            v2 = v1 + dt * self.rate(v1)
+            v2 = v1 + dt * self.rate(v1, ghosts)
             v_half = 0.75 * values + 0.25 * v2
-            v_three_halves = v_half + dt * self.rate(v_half)
+            v_three_halves = v_half + dt * self.rate(v_half, ghosts)
             combined = values / 3 + 2 * v_three_halves / 3
         return jnp.minimum(combined, failure)
 

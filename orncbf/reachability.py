@@ -19,7 +19,8 @@ Convergence is detected, not assumed: every `window` seconds of backward time th
 largest |ΔV| over the stored region (the central positional patch, other dims
 whole) is compared with `tolerance`; the solve stops there or at `max_time`.
 Values far from the patch may still drift (the grid boundary extrapolates); they
-are not stored.
+are not stored. On the double integrator's paper grid they never settle under hj's
+extrapolation, and the patch with them (`SolverSettings.position_boundary`).
 """
 
 from __future__ import annotations
@@ -63,7 +64,9 @@ class ReachabilitySolver:
         self.grid = grid
         self.settings = settings
         self.patch_slices = central_patch_slices(grid.shape, settings.patch)
-        integrator = FusedLaxFriedrichs(dynamics, grid, settings.to_hj(), settings.cfl, settings.upwind)
+        integrator = FusedLaxFriedrichs(
+            dynamics, grid, settings.to_hj(), settings.cfl, settings.upwind, settings.position_boundary
+        )
         self.integrator = integrator
         self.time_step = integrator.time_step
         # Windows of whole CFL steps, so every check lands on a step boundary.

@@ -9,6 +9,8 @@ Accuracy = Literal["low", "medium", "high", "very_high"]
 ACCURACIES: tuple[Accuracy, ...] = ("low", "medium", "high", "very_high")
 Upwind = Literal["orncbf", "hj_reachability"]
 UPWINDS: tuple[Upwind, ...] = ("orncbf", "hj_reachability")
+PositionBoundary = Literal["away_from_zero", "constant", "along_failure"]
+POSITION_BOUNDARIES: tuple[PositionBoundary, ...] = ("away_from_zero", "constant", "along_failure")
 
 
 class SolverOptions(Protocol):
@@ -36,6 +38,14 @@ class SolverSettings:
     upwind: whose upwind derivatives a step uses: "orncbf" (the `high` preset's WENO3 sliced
       per axis, `orncbf.upwind`; other presets fall back to hj's) or "hj_reachability"
       (hj's own, through its grid). Equal to float32 rounding; "orncbf" is several times faster.
+    position_boundary: the values beyond the positional edges of the grid (the ghost nodes of
+      the upwind stencils): "away_from_zero", hj_reachability's extrapolation of V (the paper's);
+      "constant", the edge's own value; "along_failure", the edge's value moved by the steps of
+      hj's extrapolation of F (V − F constant outwards). Moving out of the grid, a negative edge
+      value under hj's extrapolation keeps falling: on the double integrator's paper grid the
+      edges swing by metres per window and the patch never settles; the other two converge, to
+      fixed points that differ from hj's where the patch's fastest states reach an edge
+      (docs/benchmarks.md). Only orncbf's WENO3 (`upwind="orncbf"`, `accuracy="high"`) has them.
     """
 
     accuracy: Accuracy = "high"
@@ -45,12 +55,22 @@ class SolverSettings:
     cfl: float = 0.75
     patch: tuple[int, int] = (16, 16)
     upwind: Upwind = "orncbf"
+    position_boundary: PositionBoundary = "away_from_zero"
 
     def __post_init__(self) -> None:
         if self.accuracy not in ACCURACIES:
             raise ValueError(f"solver.accuracy must be one of {ACCURACIES}, got {self.accuracy!r}")
         if self.upwind not in UPWINDS:
             raise ValueError(f"solver.upwind must be one of {UPWINDS}, got {self.upwind!r}")
+        if self.position_boundary not in POSITION_BOUNDARIES:
+            raise ValueError(
+                f"solver.position_boundary must be one of {POSITION_BOUNDARIES}, got {self.position_boundary!r}"
+            )
+        if self.position_boundary != "away_from_zero" and (self.upwind, self.accuracy) != ("orncbf", "high"):
+            raise ValueError(
+                f"solver.position_boundary={self.position_boundary!r} needs upwind='orncbf' and accuracy='high' "
+                f"(orncbf's WENO3), got upwind={self.upwind!r}, accuracy={self.accuracy!r}"
+            )
         for name in ("tolerance", "window", "max_time", "cfl"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"solver.{name} must be > 0, got {getattr(self, name)!r}")

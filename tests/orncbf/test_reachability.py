@@ -9,6 +9,8 @@ Closed forms for a straight wall, obstacle x ≥ w, d(x) the (conservative) SDF:
   V = d − max(vx, 0)² / (2 a_max), independent of vy.
 """
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -149,6 +151,43 @@ def test_settings_are_validated():
     solver = ReachabilitySolver(car, StateGrid.for_costmap(car, (8, 8, 4), 0.5), SolverSettings(patch=(2, 2)))
     with pytest.raises(ValueError, match="the grid needs \\(8, 8\\)"):
         solver.failure_function(np.zeros((9, 9)))
+
+
+def test_position_boundary_settings_are_validated():
+    with pytest.raises(ValueError, match="solver.position_boundary must be one of"):
+        SolverSettings(position_boundary="mirror")  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="solver.position_boundary='constant' needs upwind='orncbf'"):
+        SolverSettings(position_boundary="constant", upwind="hj_reachability")
+    with pytest.raises(ValueError, match="accuracy='high'"):
+        SolverSettings(position_boundary="along_failure", accuracy="low")
+
+
+def test_the_boundary_along_failure_is_hj_s_where_v_minus_f_is_constant_outwards(double_integrator_case):
+    # Along the wall's normal V − F does not vary (V = d − vx²/2), and along the wall neither does
+    # anything: extending V by F's steps (hj's extrapolation of F) is hj's extrapolation of V.
+    robot, grid, solver, sdf, result = double_integrator_case
+    settings = dataclasses.replace(solver.settings, position_boundary="along_failure")
+    along = ReachabilitySolver(robot, grid, settings).solve(sdf)
+    assert along.converged and along.final_time == result.final_time
+    np.testing.assert_allclose(along.value[solver.patch_slices], result.value[solver.patch_slices], atol=1e-4)
+    np.testing.assert_allclose(along.value, result.value, atol=1e-3)  # (measured 3e-5 and 1.6e-4)
+
+
+def test_constant_edges_stop_the_runaway_of_negative_values_at_the_edges():
+    # Trees cut by the grid's edges: moving out, hj's extrapolation away from zero pushes a negative
+    # edge value further down every step (V far below any F); repeating the edge value cannot.
+    robot, r, n = DoubleIntegrator2D(), 0.375, 16
+    grid = StateGrid.for_costmap(robot, (n, n, 9, 9), r)
+    occupancy = np.zeros((n, n), dtype=bool)
+    occupancy[12:, :3] = True
+    occupancy[:2, 7:10] = True
+    sdf = signed_distance(occupancy, r)
+    lowest = {}
+    for boundary in ("away_from_zero", "constant"):
+        settings = SolverSettings(tolerance=1e-4, max_time=6.0, patch=(8, 8), position_boundary=boundary)
+        lowest[boundary] = ReachabilitySolver(robot, grid, settings).solve(sdf).value.min()
+    assert lowest["away_from_zero"] < sdf.min() - 1.0
+    assert lowest["constant"] >= sdf.min() - 1e-3
 
 
 # A straight wall is invariant along y, so a grid 4 cells wide in y (and 3 nodes in vy) holds the

@@ -1,5 +1,5 @@
-"""`orncbf.upwind.weno3` is hj_reachability's WENO3 with its boundary conditions, axis by axis, and
-its one-sided form."""
+"""`orncbf.upwind.weno3` is hj_reachability's WENO3 with its boundary conditions, axis by axis; the
+one-sided form and the ghost-node offsets behind `SolverSettings.position_boundary`."""
 
 import jax.numpy as jnp
 import numpy as np
@@ -8,7 +8,7 @@ from hj_reachability.finite_differences import upwind_first
 
 from orncbf.dynamics import DoubleIntegrator2D, DubinsCar
 from orncbf.grid import StateGrid
-from orncbf.upwind import weno3, weno3_upwind
+from orncbf.upwind import ghost_offsets, pad, weno3, weno3_upwind
 
 
 @pytest.mark.parametrize(
@@ -42,3 +42,20 @@ def test_the_one_sided_derivative_is_the_side_the_drift_points_to(periodic):
     scale = float(jnp.abs(left).max())
     np.testing.assert_allclose(np.asarray(upwind), np.asarray(jnp.where(forward, right, left)), atol=1e-6 * scale)
     assert bool(jnp.any(forward)) and not bool(jnp.all(forward))
+
+
+def test_ghost_offsets_carry_one_array_s_extrapolation_to_another():
+    rng = np.random.default_rng(4)
+    failure = jnp.asarray(rng.normal(size=(7, 9)), jnp.float32)  # both signs at the ends
+    values = failure - 0.25
+    for axis in (0, 1):
+        # offsets of an array itself rebuild hj's extrapolation of it
+        np.testing.assert_allclose(pad(failure, axis, False, ghost_offsets(failure, axis)), pad(failure, axis, False))
+        # another array gets the same steps beyond its ends: V − F stays constant outwards
+        shifted = pad(values, axis, False, ghost_offsets(failure, axis))
+        np.testing.assert_allclose(shifted - pad(failure, axis, False), -0.25, atol=1e-6)
+        # zero offsets repeat the end values
+        constant = np.moveaxis(np.asarray(pad(values, axis, False, ([0.0, 0.0], [0.0, 0.0]))), axis, 0)
+        ends = np.moveaxis(np.asarray(values), axis, 0)
+        np.testing.assert_array_equal(constant[:2], np.stack([ends[0]] * 2))
+        np.testing.assert_array_equal(constant[-2:], np.stack([ends[-1]] * 2))

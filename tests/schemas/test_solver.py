@@ -32,8 +32,10 @@ def test_every_spec_option_reaches_the_library_settings() -> None:
     assert settings == SolverSettings(accuracy="medium", tolerance=2e-3, window=0.25, max_time=7.0, patch=(6, 4))
     library_only = {field.name for field in dataclasses.fields(SolverSettings)} - set(SolverSpec.model_fields)
     # the patch comes from the spec's grid; the CFL number is fixed; the upwind implementation
-    # ("orncbf", equal to hj_reachability's to float32 rounding, or hj's own) is the benchmarks' choice
-    assert library_only == {"cfl", "patch", "upwind"}
+    # ("orncbf", equal to hj_reachability's to float32 rounding, or hj's own) is the benchmarks' choice;
+    # so, for now, is the positional boundary (an opt-in that changes the fixed point; adding it to the
+    # spec would change every stored spec's hash)
+    assert library_only == {"cfl", "patch", "upwind", "position_boundary"}
 
 
 def test_the_job_spec_and_the_oracle_use_the_one_schema() -> None:
