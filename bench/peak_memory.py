@@ -1,12 +1,14 @@
 """One paper-grid solve per robot and one paper-size training step, end to end, with peak memory.
 
     nice -n 5 python bench/peak_memory.py [--sections dubins double_integrator training] [--json OUT]
+        [--position-boundary constant]
 
 Each section runs in its own process, so its peak resident set (`ru_maxrss`) is its own; the
 resident set after the imports and before the work is reported beside it. The solves are one
 warehouse costmap on the Dubins grid (100×100×30 at 0.06 m) and one forest costmap on the double
 integrator's (80×80×20×20 at 0.075 m), with the library's default settings (converged when max |ΔV|
-on the 16×16 patch over 0.5 s is below 1e-3, at most 20 s); the step is the paper's Dubins step
+on the 16×16 patch over 0.5 s is below 1e-3, at most 20 s; --position-boundary picks
+`SolverSettings.position_boundary`); the step is the paper's Dubins step
 (batch 16, 100×100 SDF, 7,680 points, the default model, Adam), as `train_throughput.py` times it.
 CPU seconds (process time, all threads) are reported beside wall seconds: on a shared machine the
 CPU figure is the steadier one. The compile (a solve of free space, which converges in one window)
@@ -40,7 +42,7 @@ def peak_mib() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 
 
-def solve_section(dynamics_name: str) -> dict[str, Any]:
+def solve_section(dynamics_name: str, position_boundary: str) -> dict[str, Any]:
     import jax.numpy as jnp
     import numpy as np
     from solve_throughput import sample_costmaps
@@ -56,13 +58,16 @@ def solve_section(dynamics_name: str) -> dict[str, Any]:
     occupancy = sample_costmaps(dynamics_name, 1, shape[0], resolution, seed=0)[0]
     resting = resident_mib()
     wall, cpu = time.perf_counter(), time.process_time()
-    solver = ReachabilitySolver(dynamics, StateGrid.for_costmap(dynamics, shape, resolution), SolverSettings())
+    settings = SolverSettings(position_boundary=position_boundary)  # type: ignore[arg-type]
+    solver = ReachabilitySolver(dynamics, StateGrid.for_costmap(dynamics, shape, resolution), settings)
     solver.solve(np.ones(shape[:2], dtype=np.float32))  # free space converges in one window: compiles
     compile_wall, compile_cpu = time.perf_counter() - wall, time.process_time() - cpu
     wall, cpu = time.perf_counter(), time.process_time()
     result = solver.solve(signed_distance(occupancy, resolution))
     return {
         "grid": list(shape),
+        "position_boundary": position_boundary,
+        "threads": len(os.sched_getaffinity(0)),
         "compile_wall_seconds": compile_wall,
         "compile_cpu_seconds": compile_cpu,
         "solve_wall_seconds": time.perf_counter() - wall,
@@ -119,9 +124,9 @@ def training_section() -> dict[str, Any]:
 
 
 RUNNERS = {
-    "dubins": lambda: solve_section("dubins_car"),
-    "double_integrator": lambda: solve_section("double_integrator_2d"),
-    "training": training_section,
+    "dubins": lambda boundary: solve_section("dubins_car", boundary),
+    "double_integrator": lambda boundary: solve_section("double_integrator_2d", boundary),
+    "training": lambda _: training_section(),
 }
 
 
@@ -129,15 +134,17 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--sections", nargs="+", choices=SECTIONS, default=list(SECTIONS))
     parser.add_argument("--json", type=Path, help="also write every figure here")
+    parser.add_argument("--position-boundary", default="away_from_zero", help="SolverSettings.position_boundary")
     parser.add_argument("--section", choices=SECTIONS, help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.section:
-        print(json.dumps(RUNNERS[args.section]()))
+        print(json.dumps(RUNNERS[args.section](args.position_boundary)))
         return 0
     figures: dict[str, Any] = {}
     for name in args.sections:
         before = os.getloadavg()
-        done = subprocess.run([sys.executable, __file__, "--section", name], capture_output=True, text=True, check=True)
+        command = [sys.executable, __file__, "--section", name, "--position-boundary", args.position_boundary]
+        done = subprocess.run(command, capture_output=True, text=True, check=True)
         figures[name] = {**json.loads(done.stdout.strip().splitlines()[-1]), "load": [before, os.getloadavg()]}
         print(f"{name}: " + ", ".join(f"{k} {v:.4g}" if isinstance(v, float) else f"{k} {v}" for k, v in
                                       figures[name].items()))  # fmt: skip
