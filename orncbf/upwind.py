@@ -12,10 +12,17 @@ hj applies the 1-D scheme through nested vmaps over the other axes and stacks th
 into a trailing axis; here each axis is sliced directly and its left/right pair returned
 on its own, so XLA sees a few fused elementwise loops per axis. With the integrator's
 layout (`orncbf.hj_integrator`) a step on the paper grids takes 3.6× (Dubins) and 4.5×
-(double integrator) less CPU than hj's derivatives did (docs/benchmarks.md). Keep the
-reciprocal 1/(S + ε)² below: the algebraically equal form left = a0 + (a1 − a0)·2q0/(2q0 + q1)
-with q = (S + ε)² made a whole step ~10× slower under XLA on CPU (measured; on one axis alone it
-was not slower, so it is XLA's fusion of the step, not the arithmetic).
+(double integrator) less CPU than hj's derivatives did (docs/benchmarks.md).
+
+Divisions. The blend is written without reciprocals: with q = (S + ε)², left =
+(a0 q1 + 2 a1 q0)/(q1 + 2 q0) and right = (2 a1 q2 + a2 q1)/(2 q2 + q1), hj's weights
+multiplied through by 3 q0 q1 (q1 q2). The first differences are left undivided (h D) and ε
+scaled by h², so every q carries the same factor h⁴, which cancels, and the slope's 1/h joins
+the blend's one division: the compiled Dubins step holds 12 divisions instead of 21 (a
+reciprocal per node and axis, the differences' divisions by h), 1.3–1.4× less CPU per step
+(docs/benchmarks.md). An earlier rewrite, a0 + (a1 − a0)·2q0/(2q0 + q1) beside the
+reciprocals, made a whole step ~10× slower under XLA on CPU (XLA's fusion of the step, not the
+arithmetic: one axis alone was not slower), so a new form is timed on the whole step.
 The result equals hj's to float32 rounding (~1e-7 relative; tests compare them).
 
 `weno3_upwind` is the one of the pair that a drift's sign picks, with one blend; `pad` also
@@ -78,27 +85,26 @@ def ghost_offsets(values: Array, axis: int) -> GhostOffsets:
 def _candidates(
     values: Array, axis: int, spacing: float, periodic: bool, offsets: GhostOffsets | None = None
 ) -> tuple[list[Array], list[Array]]:
-    """The slopes a0, a1, a2 at each node and the inverse smoothness r0, r1, r2 of their stencils."""
+    """h·a0, h·a1, h·a2 at each node and h⁴ (S + ε)² of their stencils (q0, q1, q2)."""
     n = values.shape[axis]
     padded = pad(values, axis, periodic, offsets)  # n + 4 along axis
-    slopes = (_along(padded, axis, 1, n + 4) - _along(padded, axis, 0, n + 3)) / spacing  # D, n + 3
-    curvature = _along(slopes, axis, 1, n + 3) - _along(slopes, axis, 0, n + 2)  # n + 2
-    # 1/(S + ε)² once per node, shared by the left and right weights of its neighbours.
-    inverse_smoothness = 1.0 / jnp.square(jnp.square(curvature) + WENO_EPS)
-    r = [_along(inverse_smoothness, axis, k, n + k) for k in range(3)]
-    d0, d1, d2, d3 = (_along(slopes, axis, k, n + k) for k in range(4))
-    return [-0.5 * d0 + 1.5 * d1, 0.5 * d1 + 0.5 * d2, 1.5 * d2 - 0.5 * d3], r
+    steps = _along(padded, axis, 1, n + 4) - _along(padded, axis, 0, n + 3)  # h D, n + 3
+    curvature = _along(steps, axis, 1, n + 3) - _along(steps, axis, 0, n + 2)  # n + 2
+    # h⁴ (S + ε)² = (h² S + h² ε)²: the common h⁴ cancels in every weight ratio.
+    smoothness = jnp.square(jnp.square(curvature) + WENO_EPS * spacing * spacing)
+    q = [_along(smoothness, axis, k, n + k) for k in range(3)]
+    d0, d1, d2, d3 = (_along(steps, axis, k, n + k) for k in range(4))
+    return [-0.5 * d0 + 1.5 * d1, 0.5 * d1 + 0.5 * d2, 1.5 * d2 - 0.5 * d3], q
 
 
 def weno3(
     values: Array, axis: int, spacing: float, periodic: bool, offsets: GhostOffsets | None = None
 ) -> tuple[Array, Array]:
     """(left, right) derivative approximations along `axis`, each shaped like `values`."""
-    (a0, a1, a2), (r0, r1, r2) = _candidates(values, axis, spacing, periodic, offsets)
-    w0, w1 = r0 / 3, 2 * r1 / 3
-    left = (w0 * a0 + w1 * a1) / (w0 + w1)
-    v1, v2 = 2 * r1 / 3, r2 / 3
-    right = (v1 * a1 + v2 * a2) / (v1 + v2)
+    (a0, a1, a2), (q0, q1, q2) = _candidates(values, axis, spacing, periodic, offsets)
+    # hj's weights (1/3, 2/3)/(S + ε)² and (2/3, 1/3)/(S + ε)², multiplied through by 3 q q'
+    left = (a0 * q1 + 2 * a1 * q0) / (spacing * (q1 + 2 * q0))
+    right = (2 * a1 * q2 + a2 * q1) / (spacing * (2 * q2 + q1))
     return left, right
 
 
@@ -107,7 +113,7 @@ def weno3_upwind(
 ) -> Array:
     """The one derivative the flow picks: `right` of `weno3` where `forward` (boolean, broadcast
     against `values`), else `left`; the same formulas, with one blend instead of two."""
-    (a0, a1, a2), (r0, r1, r2) = _candidates(values, axis, spacing, periodic, offsets)
-    outer_weight = jnp.where(forward, r2, r0) / 3
-    inner_weight = 2 * r1 / 3
-    return (outer_weight * jnp.where(forward, a2, a0) + inner_weight * a1) / (outer_weight + inner_weight)
+    (a0, a1, a2), (q0, q1, q2) = _candidates(values, axis, spacing, periodic, offsets)
+    outer_smoothness = jnp.where(forward, q2, q0)
+    outer = jnp.where(forward, a2, a0)
+    return (outer * q1 + 2 * a1 * outer_smoothness) / (spacing * (q1 + 2 * outer_smoothness))
