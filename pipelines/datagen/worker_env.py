@@ -12,6 +12,8 @@ need coordination Ray does not offer, and collides with other processes on the n
 The environment variables go into the Ray `runtime_env` and so reach the worker before
 it imports anything: one CPU device for XLA, BLAS/OpenMP pools of the same size, and
 the platform (CPU, or CUDA without preallocating the GPU, so fractional GPUs can share).
+On the CPU they also carry `orncbf.xla_cpu`'s solve flags (512-bit vectors where the CPU has
+them: 1.2–1.5× less CPU per paper Dubins sample on this workplace's AMD EPYC).
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ from __future__ import annotations
 import os
 import sys
 
+from orncbf.xla_cpu import with_cpu_solve_flags
 from schemas.datagen import WorkerSpec
 
 
@@ -34,6 +37,7 @@ def worker_env_vars(workers: WorkerSpec) -> dict[str, str]:
         env.update({"JAX_PLATFORMS": "cuda", "XLA_PYTHON_CLIENT_PREALLOCATE": "false"})
     else:
         env["JAX_PLATFORMS"] = "cpu"
+        env["XLA_FLAGS"] = with_cpu_solve_flags(env["XLA_FLAGS"])
     return env
 
 

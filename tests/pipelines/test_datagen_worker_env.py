@@ -7,6 +7,7 @@ import sys
 
 import pytest
 
+from orncbf.xla_cpu import with_cpu_solve_flags
 from pipelines.datagen.worker_env import worker_env_vars
 from schemas.datagen import WorkerSpec
 from tests.pipelines.datagen_stores import REPO
@@ -66,6 +67,7 @@ def test_the_affinity_at_backend_creation_sizes_xlas_pool_and_env_vars_do_not() 
 def test_runtime_env_variables_follow_the_worker_spec() -> None:
     cpu = worker_env_vars(WorkerSpec(num_cpus=2))
     assert cpu["OMP_NUM_THREADS"] == "2" and cpu["JAX_PLATFORMS"] == "cpu"
+    assert cpu["XLA_FLAGS"] == with_cpu_solve_flags("--xla_force_host_platform_device_count=1")
     gpu = worker_env_vars(WorkerSpec(num_cpus=1, num_gpus=0.5, jax_threads=3))
     assert gpu["OMP_NUM_THREADS"] == "3" and gpu["JAX_PLATFORMS"] == "cuda"
     assert gpu["XLA_PYTHON_CLIENT_PREALLOCATE"] == "false"
