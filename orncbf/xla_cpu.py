@@ -2,9 +2,9 @@
 
 XLA's CPU compiler asks LLVM for 256-bit vectors by default, also on CPUs with AVX-512. The
 HJ step is long elementwise loops over float32 (`orncbf.hj_integrator`), and on this
-workplace's AMD EPYC (Zen 4) 512-bit vectors take 1.2–1.5× less CPU per paper Dubins sample
-(docs/benchmarks.md); on a CPU without AVX-512 the preference has nothing to act on. Values
-differ from a 256-bit build by float32 rounding (the loops' remainders and contractions move).
+workplace's AMD EPYC (Zen 4) 512-bit vectors take 1.2–1.4× less CPU per paper Dubins sample
+(docs/benchmarks.md); on a CPU without AVX-512 the preference has nothing to act on. Values can
+differ from a 256-bit build by float32 rounding.
 
 XLA reads XLA_FLAGS once, when the backend is created, and aborts on a flag it does not know:
 a process gets these through its environment before it imports JAX (`with_cpu_solve_flags`;

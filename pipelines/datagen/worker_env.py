@@ -13,7 +13,7 @@ The environment variables go into the Ray `runtime_env` and so reach the worker 
 it imports anything: one CPU device for XLA, BLAS/OpenMP pools of the same size, and
 the platform (CPU, or CUDA without preallocating the GPU, so fractional GPUs can share).
 On the CPU they also carry `orncbf.xla_cpu`'s solve flags (512-bit vectors where the CPU has
-them: 1.2–1.5× less CPU per paper Dubins sample on this workplace's AMD EPYC).
+them: 1.2–1.4× less CPU per paper Dubins sample on this workplace's AMD EPYC).
 """
 
 from __future__ import annotations
