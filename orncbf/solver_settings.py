@@ -25,6 +25,8 @@ class SolverOptions(Protocol):
     def window(self) -> float: ...
     @property
     def max_time(self) -> float: ...
+    @property
+    def position_boundary(self) -> PositionBoundary: ...
 
 
 @dataclass(frozen=True)
@@ -84,6 +86,7 @@ class SolverSettings:
             window=options.window,
             max_time=options.max_time,
             patch=patch,
+            position_boundary=options.position_boundary,
         )
 
     @classmethod

@@ -21,7 +21,7 @@ from orncbf.costmaps.map_world import UNKNOWN_POLICIES, MapWorld
 from orncbf.dynamics import make_dynamics
 from orncbf.grid import StateGrid
 from orncbf.sdf import signed_distance
-from orncbf.solver_settings import ACCURACIES, SolverSettings
+from orncbf.solver_settings import ACCURACIES, POSITION_BOUNDARIES, SolverSettings
 
 if TYPE_CHECKING:
     from schemas.solver import SolverSpec
@@ -50,7 +50,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--patch", default="16,16", help="central positional patch checked for convergence")
     for name, field in SolverSpec.model_fields.items():  # the job spec's `solver` options, as flags
         flag, default = "--" + name.replace("_", "-"), field.default
-        options: dict[str, Any] = {"choices": ACCURACIES} if name == "accuracy" else {"type": float}
+        choices = {"accuracy": ACCURACIES, "position_boundary": POSITION_BOUNDARIES}.get(name)
+        options: dict[str, Any] = {"choices": choices} if choices else {"type": float}
         parser.add_argument(flag, help=f"{field.description} (default {default})", **options)
     parser.add_argument("--out", required=True, type=Path, help="output .npz")
     parser.add_argument("--plot", type=Path, help="also draw value slices with the zero level to this PNG")
@@ -78,7 +79,8 @@ def parse_parameters(entries: list[str]) -> dict[str, Any]:
 
 
 def solver_options(args: argparse.Namespace) -> SolverSpec:
-    """--accuracy, --tolerance, --window and --max-time (the defaults where not given), checked."""
+    """--accuracy, --tolerance, --window, --max-time and --position-boundary (the defaults where not
+    given), checked."""
     from pydantic import ValidationError
 
     from schemas.problems import describe_problems

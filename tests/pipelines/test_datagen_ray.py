@@ -78,6 +78,33 @@ def test_two_workers_write_the_library_loops_store(cluster, reference, tmp_path)
     np.testing.assert_array_equal(sample.value, central_patch(direct.value, spec.grid.patch))
 
 
+def test_a_double_integrator_job_with_constant_edges_converges_on_two_workers(cluster, tmp_path) -> None:
+    """`solver.position_boundary` reaches the workers' solves: each stored patch is this process's
+    solve with the spec's boundary, not with hj's extrapolation, and every solve converged."""
+    spec = tiny_spec("double_integrator_tiny", **{"solver.position_boundary": "constant"})
+    store = tmp_path / "store"
+    report = run_job(spec, str(store), workers=2, progress=False)
+    assert report.complete and report.samples_written == 32 and not report.failures
+    reader = DatasetReader(store)
+    assert reader.spec["solver"]["position_boundary"] == "constant"
+    root = zarr.open_group(store, mode="r")
+    assert root["converged"][:].all() and np.all(root["final_time"][:] < spec.solver.max_time)
+
+    plan = JobPlan.from_spec(spec)
+    assert plan.settings.position_boundary == "constant"
+    default = JobPlan.from_spec(tiny_spec("double_integrator_tiny")).settings
+    resolution = spec.costmaps.resolution
+    solvers = [solver_for(plan.dynamics, plan.grid.shape, resolution, s) for s in (plan.settings, default)]
+    distance_to_hj_edges = []
+    for index in range(spec.costmaps.count):
+        sdf = signed_distance(sample_costmap(spec.costmaps, index, spec.seed).occupancy, resolution)
+        stored = reader.sample(index * 8).value
+        constant, hj_edges = (central_patch(s.solve(sdf).value, spec.grid.patch) for s in solvers)
+        np.testing.assert_array_equal(stored, constant)
+        distance_to_hj_edges.append(float(np.max(np.abs(stored - hj_edges))))
+    assert max(distance_to_hj_edges) > 1e-3, distance_to_hj_edges  # the edges reach this small patch
+
+
 def test_one_worker_writes_the_same_bytes(cluster, reference, tmp_path) -> None:
     store = tmp_path / "store"
     assert run_job(tiny_spec(), str(store), workers=1, progress=False).complete

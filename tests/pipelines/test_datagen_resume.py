@@ -12,6 +12,7 @@ from orncbf_cli.main import main
 from pipelines.datagen.job import open_job_store
 from pipelines.datagen.plan import JobPlan
 from pipelines.datagen.validation import load_spec, parse_spec
+from schemas.datagen import UNHASHED_FIELDS
 from tests.pipelines.test_datagen_spec import SPECS
 
 
@@ -46,6 +47,39 @@ def test_a_store_hashed_over_its_whole_spec_resumes_too(tmp_path) -> None:
     plan = tiny_plan()
     create_store(tmp_path / "old", plan.layout, plan.spec_data)  # the whole spec hashed, no unhashed keys
     assert open_job_store(tiny_plan(workers={"max_retries": 0}), str(tmp_path / "old")).pending_shards()
+
+
+def test_a_store_made_before_the_boundary_field_resumes(tmp_path) -> None:
+    """The spec such a store holds has no `solver.position_boundary`: a spec leaving it out, or
+    giving the default, is the same dataset; another boundary is another."""
+    plan = tiny_plan()
+    before = plan.spec_data
+    before["solver"] = {key: before["solver"][key] for key in ("accuracy", "tolerance", "window", "max_time")}
+    create_store(tmp_path / "old", plan.layout, before, unhashed_keys=UNHASHED_FIELDS)
+    for same in (tiny_plan(), tiny_plan(solver={"position_boundary": "away_from_zero"})):
+        assert open_job_store(same, str(tmp_path / "old")).pending_shards() == [0, 1, 2, 3]
+    with pytest.raises(StoreError, match=r'different spec .* solver: .*given \{.*"position_boundary": "constant"'):
+        open_job_store(tiny_plan(solver={"position_boundary": "constant"}), str(tmp_path / "old"))
+
+
+def test_a_store_records_its_boundary_and_refuses_another(tmp_path) -> None:
+    store = tmp_path / "store"
+    constant = tiny_plan(solver={"position_boundary": "constant"})
+    open_job_store(constant, str(store))
+    reader = DatasetReader(store)
+    assert reader.spec["solver"]["position_boundary"] == "constant"
+    assert reader.attributes["spec_hash"] == constant.spec_identity_hash
+    assert open_job_store(tiny_plan(solver={"position_boundary": "constant"}), str(store)).pending_shards()
+    stored = '"position_boundary": "constant"'
+    for other, given in (
+        (tiny_plan(), 'given {"accuracy": "high", "max_time": 20.0, "tolerance"'),  # the default: no key
+        (tiny_plan(solver={"position_boundary": "along_failure"}), '"position_boundary": "along_failure"'),
+    ):
+        with pytest.raises(StoreError) as refused:
+            open_job_store(other, str(store))
+        message = str(refused.value)
+        assert "different spec" in message and "solver: stored {" in message and stored in message
+        assert given in message
 
 
 def pretend_written_with(store, **versions) -> None:

@@ -126,6 +126,60 @@ def test_the_hash_does_not_depend_on_format_key_order_or_written_out_defaults(tm
     assert spec_hash(parse_spec(changed).model_dump(mode="json")) != spec_hash(spec.model_dump(mode="json"))
 
 
+# Computed by the code before `solver.position_boundary` existed (main at c69b9ae, each spec's
+# `JobPlan.spec_identity_hash`): a spec that leaves the field out must keep its hash, or no store
+# made before it would resume. A change of defaults that changes these changes every store's identity.
+HASHES_BEFORE_THE_BOUNDARY_FIELD = {
+    "sha256:c9f7df8fdcf46da4dac22e0c6532666ac072c2d48c2900755959c681124620dc": {"name": "dubins_paper"},
+    "sha256:a618c1f7a704bca886c17ad5849896e2b86efd004eda19f93662a21514d7a3a4": {
+        "name": "double_integrator_paper",
+        "dynamics": {"name": "double_integrator_2d"},
+    },
+    "sha256:2c802161c8198177b1a25b5bfeb6b648cc33ae1c96e0ca2e4382f634c2a02f07": {
+        "name": "double_integrator_small",
+        "dynamics": {"name": "double_integrator_2d", "parameters": {"max_speed": 1.0}},
+        "grid": {"shape": [16, 16, 7, 7], "patch": [8, 8]},
+        "costmaps": {
+            "source": "forest", "count": 4, "size_m": 2.4, "resolution": 0.15, "radius": 0.25, "count_per_map": 4,
+        },
+        "solver": {"tolerance": 2e-3, "max_time": 10.0},
+        "shards": {"size": 2},
+    },
+}  # fmt: skip
+
+
+@pytest.mark.parametrize("recorded", list(HASHES_BEFORE_THE_BOUNDARY_FIELD))
+def test_a_spec_without_the_boundary_or_with_its_default_hashes_as_before_the_field(recorded: str) -> None:
+    data = HASHES_BEFORE_THE_BOUNDARY_FIELD[recorded]
+    assert JobPlan.from_spec(parse_spec(data)).spec_identity_hash == recorded
+    default = {**data, "solver": {**data.get("solver", {}), "position_boundary": "away_from_zero"}}
+    written_out = JobPlan.from_spec(parse_spec(default))
+    assert written_out.spec_identity_hash == recorded and written_out.settings.position_boundary == "away_from_zero"
+
+
+def test_another_boundary_is_stored_and_hashed() -> None:
+    data = HASHES_BEFORE_THE_BOUNDARY_FIELD["sha256:2c802161c8198177b1a25b5bfeb6b648cc33ae1c96e0ca2e4382f634c2a02f07"]
+    hashes = set()
+    for boundary in ("constant", "along_failure"):
+        plan = JobPlan.from_spec(parse_spec({**data, "solver": {**data["solver"], "position_boundary": boundary}}))
+        assert plan.spec_data["solver"]["position_boundary"] == boundary == plan.settings.position_boundary
+        # the hash is that of the stored dump, key and all
+        assert plan.spec_identity_hash == spec_hash(plan.spec_data, UNHASHED_FIELDS)
+        hashes.add(plan.spec_identity_hash)
+    assert len(hashes) == 2 and not hashes & set(HASHES_BEFORE_THE_BOUNDARY_FIELD)
+
+
+def test_a_bad_boundary_is_one_line_with_what_is_accepted() -> None:
+    assert problems_of({"name": "x", "solver": {"position_boundary": "zero_gradient"}}) == [
+        "solver.position_boundary: Input should be 'away_from_zero', 'constant' or 'along_failure' "
+        "(got 'zero_gradient')"
+    ]
+    assert problems_of({"name": "x", "solver": {"accuracy": "medium", "position_boundary": "constant"}}) == [
+        "solver.position_boundary: with accuracy 'medium' only 'away_from_zero' is accepted; "
+        "'constant' and 'along_failure' need accuracy 'high' (orncbf's WENO3) (got 'constant')"
+    ]
+
+
 def test_unreadable_files_are_spec_errors(tmp_path) -> None:
     (tmp_path / "broken.yaml").write_text("name: [unclosed\n")
     (tmp_path / "list.json").write_text("[1, 2]")
