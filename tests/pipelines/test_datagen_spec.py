@@ -11,6 +11,7 @@ from orncbf_cli.main import main
 from pipelines.datagen.plan import JobPlan
 from pipelines.datagen.validation import load_spec, parse_spec
 from schemas.datagen import UNHASHED_FIELDS, JobSpec, JobSpecError
+from schemas.solver import SolverSpec
 
 SPECS = Path(__file__).resolve().parents[2] / "specs"
 
@@ -94,7 +95,12 @@ def test_defaults_are_the_paper_presets() -> None:
     dubins = load_spec(SPECS / "dubins_warehouse_paper.yaml")
     assert parse_spec({"name": "dubins_warehouse_paper"}) == dubins
     quadcopter = load_spec(SPECS / "double_integrator_forest_paper.yaml")
-    assert parse_spec({"name": quadcopter.name, "dynamics": {"name": "double_integrator_2d"}}) == quadcopter
+    # the one value the preset's file does not take from the defaults: edges that let the solve converge
+    defaults = parse_spec({"name": quadcopter.name, "dynamics": {"name": "double_integrator_2d"}})
+    assert defaults.solver == SolverSpec() and quadcopter.solver == SolverSpec(position_boundary="along_failure")
+    assert defaults.model_copy(update={"solver": quadcopter.solver}) == quadcopter
+    given_edges = {**defaults.model_dump(mode="json"), "solver": {"position_boundary": "along_failure"}}
+    assert parse_spec(given_edges) == quadcopter
     for spec, shape, cells, resolution, costmaps, solves in (
         (dubins, (100, 100, 30), 100, 0.06, 2500, 2),
         (quadcopter, (80, 80, 20, 20), 80, 0.075, 2000, 1),
