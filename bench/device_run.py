@@ -63,14 +63,17 @@ SECTION_LIMITS = {"dubins": 200, "double_integrator": 160, "training": 100}
 # tiny: the whole run in well under a minute on one core
 CPU_SIZES: dict[str, dict[str, Any]] = {
     "dubins": {"shape": (24, 24, 12), "resolution": 0.25, "patch": (8, 8), "costmaps": 1, "batch": 2, "max_time": 3.0},
-    "double_integrator": {"shape": (12, 12, 5, 5), "resolution": 0.5, "patch": (4, 4), "max_time": 2.0},
+    "double_integrator": {"shape": (12, 12, 5, 5), "resolution": 0.5, "patch": (4, 4), "max_time": 2.0,
+                          "position_boundary": "along_failure"},
     "training": {"cells": 24, "patch": (8, 8), "headings": 12, "batch": 4, "steps": 3, "warmup": 1},
 }  # fmt: skip
 # the paper's grids and training size
 PAPER_SIZES: dict[str, dict[str, Any]] = {
     "dubins": {"shape": (100, 100, 30), "resolution": 0.06, "patch": (16, 16), "costmaps": 4, "batch": 8,
                "max_time": 20.0},
-    "double_integrator": {"shape": (80, 80, 20, 20), "resolution": 0.075, "patch": (16, 16), "max_time": 20.0},
+    # the edges of specs/double_integrator_forest_paper.yaml: under hj's extrapolation this grid never settles
+    "double_integrator": {"shape": (80, 80, 20, 20), "resolution": 0.075, "patch": (16, 16), "max_time": 20.0,
+                          "position_boundary": "along_failure"},
     "training": {"cells": 100, "patch": (16, 16), "headings": 30, "batch": 16, "steps": 50, "warmup": 5},
 }  # fmt: skip
 
@@ -152,7 +155,9 @@ def compiled_solver(name: str, size: dict[str, Any], costmaps: int, cpu: bool) -
     plan = augmentation_plan(dynamics, grid)
     occupancies = sample_costmaps(name, costmaps, size["shape"][0], size["resolution"], seed=0)
     began = time.perf_counter()
-    solver = ReachabilitySolver(dynamics, grid, SolverSettings(patch=size["patch"], max_time=size["max_time"]))
+    edges = size.get("position_boundary", "away_from_zero")
+    settings = SolverSettings(patch=size["patch"], max_time=size["max_time"], position_boundary=edges)
+    solver = ReachabilitySolver(dynamics, grid, settings)
     solver.solve(np.full(size["shape"][:2], 1.0, dtype=np.float32))
     return CompiledSolver(device, dynamics, grid, plan, occupancies, solver, time.perf_counter() - began)
 
@@ -218,6 +223,7 @@ def double_integrator_section(cpu: bool) -> dict[str, Any]:
     return {
         "device": device,
         "double_integrator_grid": list(size["shape"]),
+        "double_integrator_position_boundary": size["position_boundary"],
         "double_integrator_compile_seconds": compile_seconds,
         "double_integrator_seconds_per_costmap": result.seconds,
         "double_integrator_solves_per_8_samples": len({s.solve_element for s in plan}),
