@@ -84,10 +84,17 @@ class ModelOptions(StrictModel):
 class CalibrationSpec(StrictModel):
     """The safety margin δ chosen at the end of training on the validation split
     (`orncbf.training.calibration`): the smallest δ ≥ 0 whose false-safe rate of h − δ at
-    the patch nodes has a one-sided Clopper-Pearson upper bound at `confidence` ≤ `epsilon`."""
+    the patch nodes has a one-sided Clopper-Pearson upper bound at `confidence` ≤ `epsilon`,
+    raised to `min_delta` where it is smaller."""
 
     epsilon: float = Field(default=0.01, gt=0, lt=1, description="the false-safe rate to certify")
     confidence: float = Field(default=0.95, gt=0, lt=1, description="of the Clopper-Pearson upper bound")
+    min_delta: float = Field(
+        default=0.0,
+        ge=0,
+        description="the least δ in metres: δ = max(the certified δ, min_delta). The certificate is per patch node; "
+        "a closed loop that meets a new observation every 50 ms needs margin it does not see (docs/evaluation.md)",
+    )
 
 
 class TrainSpec(StrictModel):
@@ -123,6 +130,12 @@ class TrainSpec(StrictModel):
         default=CalibrationSpec(), description="the safety margin chosen after training; null: none (δ = 0)"
     )
     num_workers: int = Field(default=1, ge=1)
+    memory_gib: float = Field(
+        default=4.0,
+        ge=0,
+        description="hold the run's samples (sdf and value) in memory, read once, when they take at most this many "
+        "GiB per worker; larger stores, and 0, read every batch from the store",
+    )
     device: Literal["auto", "cpu", "cuda"] = "auto"
     tensorboard: bool = Field(default=True, description="also log TensorBoard scalars when a SummaryWriter imports")
 

@@ -84,12 +84,24 @@ class SafetyMargin:
     costmaps: int
     """source costmaps the nodes came from (they are correlated within one), >= 1"""
     samples: MarginSamples
+    min_delta: float = 0.0
+    """the least δ the run asked for (the train spec's `calibration.min_delta`); delta >= it"""
+    certified_delta: float | None = None
+    """the smallest δ whose bound is <= epsilon, <= delta; None: delta itself (manifests before min_delta)"""
 
     def __post_init__(self) -> None:
         for name in ("delta", "epsilon", "confidence", "upper_bound"):
             if not math.isfinite(getattr(self, name)):
                 raise MarginError(f"{name} = {getattr(self, name)!r} must be a finite number")
         _at_least("delta", self.delta, 0)
+        if not (math.isfinite(self.min_delta) and 0 <= self.min_delta <= self.delta):
+            raise MarginError(f"min_delta = {self.min_delta!r} must be a finite number in [0, delta = {self.delta}]")
+        if self.certified_delta is not None and not (
+            math.isfinite(self.certified_delta) and 0 <= self.certified_delta <= self.delta
+        ):
+            raise MarginError(
+                f"certified_delta = {self.certified_delta!r} must be a finite number in [0, delta = {self.delta}]"
+            )
         for name in ("epsilon", "confidence"):
             if not 0 < getattr(self, name) < 1:
                 raise MarginError(f"{name} = {getattr(self, name)!r} must lie strictly between 0 and 1")
@@ -111,7 +123,11 @@ class SafetyMargin:
         numbers = {name: number(record.get(name), f"{where}.{name}") for name in FLOATS}
         counts = {name: integer(record.get(name), f"{where}.{name}") for name in COUNTS}
         samples = MarginSamples.from_dict(record.get("samples"), f"{where}.samples")
-        return _checked(where, cls, **numbers, **counts, samples=samples)
+        # optional: manifests written before the floor existed have neither
+        floor = number(record["min_delta"], f"{where}.min_delta") if "min_delta" in record else 0.0
+        certified = record.get("certified_delta")
+        certified = None if certified is None else number(certified, f"{where}.certified_delta")
+        return _checked(where, cls, **numbers, **counts, samples=samples, min_delta=floor, certified_delta=certified)
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)  # the fields in their order, `samples` as its own object

@@ -1,4 +1,4 @@
-"""`orncbf calibrate CHECKPOINT --store STORE [--epsilon E] [--confidence C] [--split val|all]`.
+"""`orncbf calibrate CHECKPOINT --store STORE [--epsilon E] [--confidence C] [--min-delta M] [--split val|all]`.
 
 (Re)chooses the checkpoint's safety margin δ (`orncbf.training.calibration`) and writes it
 into its manifest in place, atomically; the weights are untouched, the checkpoint's id
@@ -10,6 +10,7 @@ entirely; on the training store itself the bound is optimistic).
 from __future__ import annotations
 
 import argparse
+import math
 from pathlib import Path
 
 
@@ -18,6 +19,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--store", required=True, help="dataset store: a local path or an fsspec URL")
     parser.add_argument("--epsilon", type=float, default=0.01, help="false-safe rate to certify, in (0, 1)")
     parser.add_argument("--confidence", type=float, default=0.95, help="of the Clopper-Pearson bound, in (0, 1)")
+    parser.add_argument(
+        "--min-delta",
+        type=float,
+        default=0.0,
+        help="the least δ in metres, >= 0: δ = max(the certified δ, this) (the train spec's calibration.min_delta)",
+    )
     parser.add_argument(
         "--split", choices=("val", "all"), default="val", help="the checkpoint's validation costmaps, or every sample"
     )
@@ -32,6 +39,8 @@ def run(args: argparse.Namespace) -> int:
     for flag, level in (("--epsilon", args.epsilon), ("--confidence", args.confidence)):
         if not 0 < level < 1:  # NaN fails too
             raise ValueError(f"{flag} must be a number strictly between 0 and 1, got {level}")
+    if not (math.isfinite(args.min_delta) and args.min_delta >= 0):
+        raise ValueError(f"--min-delta must be a finite number >= 0 (metres), got {args.min_delta}")
     from orncbf.store import DatasetReader
     from orncbf.training.calibration import calibrate_checkpoint
 
@@ -42,10 +51,18 @@ def run(args: argparse.Namespace) -> int:
         args.epsilon,
         args.confidence,
         allow_dynamics_import=args.allow_dynamics_import,
+        min_delta=args.min_delta,
+    )
+    certified = margin.certified_delta
+    floor = (
+        f" (certified {certified:.6g}, raised to min-delta)"
+        if certified is not None and certified < margin.delta
+        else ""
     )
     print(
-        f"{path}: δ = {margin.delta:.6g} m; false-safe k/n = {margin.false_safe}/{margin.nodes} unsafe patch nodes "
-        f"of {margin.costmaps} costmaps ({margin.samples.observations} samples, split {margin.samples.split}); "
+        f"{path}: δ = {margin.delta:.6g} m{floor}; false-safe k/n = {margin.false_safe}/{margin.nodes} "
+        f"unsafe patch nodes of {margin.costmaps} costmaps ({margin.samples.observations} samples, "
+        f"split {margin.samples.split}); "
         f"Clopper-Pearson upper bound {margin.upper_bound:.4g} at confidence {margin.confidence} "
         f"<= epsilon {margin.epsilon}"
     )

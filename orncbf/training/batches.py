@@ -1,7 +1,8 @@
 """Batches from a dataset store: per-batch reads, a seeded order, a worker's share.
 
-Nothing is held in memory beyond the batches in flight, so a store larger than memory
-trains. Every random draw is a pure function of (seed, epoch, step) and of a sample's
+A run whose samples fit a memory budget holds them (`hold`, `orncbf.training.held_samples`);
+otherwise nothing is held beyond the batches in flight, so a store larger than memory trains.
+Every random draw is a pure function of (seed, epoch, step) and of a sample's
 slot in the global batch, never of the worker count: worker r of W takes slots
 r, r + W, ... of each global batch, so W workers see exactly the samples and points that
 one process sees (see `loss_scale` for the gradient side).
@@ -20,9 +21,12 @@ import torch
 
 from orncbf.store.plausibility import check_magnitudes, magnitude_bound
 from orncbf.training.geometry import DatasetGeometry
+from orncbf.training.held_samples import HeldSamples, held_bytes
 
 if TYPE_CHECKING:
     from orncbf.store import DatasetReader
+
+FIELDS = ("sdf", "value")  # what a batch reads of a sample
 
 # Stream tags of the seeded generators (so that epochs, steps and purposes never share a stream).
 ORDER, POINTS, OBSTACLES = 0, 1, 2
@@ -99,6 +103,16 @@ class BatchSource:
         if points_per_sample is not None and not 1 <= points_per_sample:
             raise BatchError(f"points_per_sample = {points_per_sample} must be >= 1 (or None for all {total})")
         self.points_per_sample = None if points_per_sample is None or points_per_sample >= total else points_per_sample
+        self.held: HeldSamples | None = None
+
+    def hold(self, positions: np.ndarray, budget_bytes: float) -> bool:
+        """Read the samples at `positions` into memory once, if they fit `budget_bytes`; every
+        later read of them comes from memory. False (and nothing held) when they do not fit."""
+        positions = np.unique(np.asarray(positions, dtype=np.int64))
+        if held_bytes(self.reader, FIELDS, len(positions)) > budget_bytes:
+            return False
+        self.held = HeldSamples(positions, FIELDS, self._read_store)
+        return True
 
     @property
     def patch_points(self) -> int:
@@ -145,7 +159,12 @@ class BatchSource:
             yield Batch(chunk, torch.from_numpy(arrays["sdf"]), states, value, len(positions) * value.shape[1])
 
     def _read(self, positions: np.ndarray) -> dict[str, np.ndarray]:
-        arrays = self.reader.read(positions, fields=("sdf", "value"))
+        if self.held is not None and np.isin(positions, self.held.positions).all():
+            return self.held.read(positions)  # checked when it was filled
+        return self._read_store(positions)
+
+    def _read_store(self, positions: np.ndarray) -> dict[str, np.ndarray]:
+        arrays = self.reader.read(positions, fields=FIELDS)
         for name in ("sdf", "value"):
             bad = ~np.isfinite(arrays[name].reshape(len(positions), -1)).all(axis=1)
             if bad.any():

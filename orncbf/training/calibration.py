@@ -51,12 +51,14 @@ class CalibrationError(ValueError):
 
 @dataclass(frozen=True)
 class MarginFit:
-    """δ and its count: k = false_safe of n = nodes, with the bound at δ."""
+    """δ and its count: k = false_safe of n = nodes, with the bound at δ; `certified` is the
+    smallest δ the bound allows (δ itself unless a floor raised it)."""
 
     delta: float
     false_safe: int
     nodes: int
     upper_bound: float
+    certified: float
 
 
 def clopper_pearson_upper(false_safe: int, nodes: int, confidence: float) -> float:
@@ -71,9 +73,12 @@ def clopper_pearson_upper(false_safe: int, nodes: int, confidence: float) -> flo
     return float(beta.ppf(confidence, false_safe + 1, nodes - false_safe))
 
 
-def fit_margin(h_unsafe: np.ndarray, epsilon: float, confidence: float) -> MarginFit:
-    """The smallest δ ≥ 0 whose bound is ≤ `epsilon`, from h at the nodes with V ≤ 0 (any shape)."""
+def fit_margin(h_unsafe: np.ndarray, epsilon: float, confidence: float, min_delta: float = 0.0) -> MarginFit:
+    """The smallest δ ≥ 0 whose bound is ≤ `epsilon`, from h at the nodes with V ≤ 0 (any shape),
+    raised to `min_delta` where it is smaller (a larger δ only lowers the count and the bound)."""
     _check_levels(epsilon, confidence)
+    if not (math.isfinite(min_delta) and min_delta >= 0):
+        raise CalibrationError(f"min_delta = {min_delta!r} must be a finite number >= 0 (metres)")
     h = np.asarray(h_unsafe, dtype=np.float64).ravel()
     n = h.size
     if n == 0:
@@ -91,9 +96,10 @@ def fit_margin(h_unsafe: np.ndarray, epsilon: float, confidence: float) -> Margi
     allowed = _largest_allowed_count(n, epsilon, confidence)
     descending = np.sort(h)[::-1]
     # #(h > δ) <= allowed exactly when δ >= the (allowed + 1)-th largest h; below it the count exceeds it.
-    delta = max(0.0, float(descending[allowed]))
+    certified = max(0.0, float(descending[allowed]))
+    delta = max(certified, float(min_delta))
     false_safe = int(np.count_nonzero(h - delta > 0))
-    return MarginFit(delta, false_safe, n, clopper_pearson_upper(false_safe, n, confidence))
+    return MarginFit(delta, false_safe, n, clopper_pearson_upper(false_safe, n, confidence), certified)
 
 
 def _largest_allowed_count(n: int, epsilon: float, confidence: float) -> int:
@@ -138,15 +144,17 @@ def calibrate(
     confidence: float,
     device: torch.device | None = None,
     allow_dynamics_import: bool = False,
+    min_delta: float = 0.0,
 ) -> SafetyMargin:
-    """The margin of `model` on the samples at reader `positions` (`split` says which they are);
-    `allow_dynamics_import` is the trainer's gate on a store naming its dynamics by import path."""
+    """The margin of `model` on the samples at reader `positions` (`split` says which they are),
+    at least `min_delta`; `allow_dynamics_import` is the trainer's gate on a store naming its
+    dynamics by import path."""
     _check_levels(epsilon, confidence)
     positions = np.asarray(positions)
     if len(positions) == 0:
         raise CalibrationError(f"the {split!r} split of {reader.uri!r} holds no samples")
     geometry = DatasetGeometry.from_reader(reader, allow_dynamics_import)
-    fit = fit_margin(unsafe_node_values(model, reader, positions, geometry, device), epsilon, confidence)
+    fit = fit_margin(unsafe_node_values(model, reader, positions, geometry, device), epsilon, confidence, min_delta)
     costmaps = len(np.unique(reader.source_indices()[positions]))
     return SafetyMargin(
         delta=fit.delta,
@@ -156,6 +164,8 @@ def calibrate(
         false_safe=fit.false_safe,
         upper_bound=fit.upper_bound,
         costmaps=costmaps,
+        min_delta=float(min_delta),
+        certified_delta=fit.certified,
         samples=MarginSamples(
             store=reader.uri, spec_hash=reader.attributes.get("spec_hash"), split=split, observations=len(positions)
         ),
@@ -170,13 +180,16 @@ def calibrate_checkpoint(
     confidence: float = 0.95,
     device: torch.device | None = None,
     allow_dynamics_import: bool = False,
+    min_delta: float = 0.0,
 ) -> tuple[Path, SafetyMargin]:
     """Calibrate the checkpoint at `path` on `reader` and write the margin into its manifest
     (atomically; the other files are kept). `val` takes the checkpoint's own validation
     costmaps and needs the store it was trained on; `all` takes every sample of `reader`."""
     checkpoint = load_checkpoint(path, device or "cpu")
     positions = calibration_positions(checkpoint.manifest, reader, split, allow_dynamics_import)
-    margin = calibrate(checkpoint.model, reader, positions, split, epsilon, confidence, device, allow_dynamics_import)
+    margin = calibrate(
+        checkpoint.model, reader, positions, split, epsilon, confidence, device, allow_dynamics_import, min_delta
+    )
     return update_manifest(path, margin=margin), margin
 
 
@@ -187,9 +200,10 @@ def calibrate_run(
     confidence: float,
     device: torch.device | None = None,
     allow_dynamics_import: bool = False,
+    min_delta: float = 0.0,
 ) -> SafetyMargin | None:
-    """Calibrate each checkpoint of a finished run (`best/`, `last/`) on its validation split;
-    checkpoints with the same weights share one pass. The margin of the first one found."""
+    """Calibrate each checkpoint of a finished run (`best/`, `last/`) on its validation split, δ at
+    least `min_delta`; checkpoints with the same weights share one pass. The margin of the first one found."""
     margins: dict[str, SafetyMargin] = {}
     first = None
     for directory in directories:
@@ -202,7 +216,7 @@ def calibrate_run(
             update_manifest(directory, margin=margins[weights])
         else:
             margins[weights] = calibrate_checkpoint(
-                directory, reader, "val", epsilon, confidence, device, allow_dynamics_import
+                directory, reader, "val", epsilon, confidence, device, allow_dynamics_import, min_delta
             )[1]
         first = first or margins[weights]
     return first

@@ -34,6 +34,7 @@ from orncbf.training.calibration import CalibrationError, calibrate_run
 from orncbf.training.collective import Collective, SingleProcess
 from orncbf.training.compiled import CompileError, check_compilable, compile_training_forward
 from orncbf.training.geometry import DatasetGeometry
+from orncbf.training.held_samples import GIB
 from orncbf.training.log import EpochLog
 from orncbf.training.loop import NonFiniteLossError, StepConfig, epoch_record, train_epoch, validate
 from orncbf.training.precision import PrecisionError, check_precision
@@ -48,7 +49,7 @@ BEST, LAST = "best", "last"
 # Fields of the train spec that do not change the weights computed, or change them only by
 # rounding (device, precision); a resume may change them (calibration runs again at the end of
 # every run).
-RESUMABLE_CHANGES = ("num_workers", "device", "precision", "compile", "tensorboard", "calibration")
+RESUMABLE_CHANGES = ("num_workers", "device", "precision", "compile", "tensorboard", "calibration", "memory_gib")
 
 
 class TrainingError(ValueError):
@@ -129,6 +130,7 @@ def fit(
     if collective.rank == 0:
         log = EpochLog(out, resume_after_epoch=start - 1 if resume else None, tensorboard=spec.tensorboard)
     source = BatchSource(reader, geometry, collective.rank, collective.world_size, spec.points_per_sample)
+    source.hold(np.concatenate([train_positions, val_positions]), spec.memory_gib * GIB)
     loss = make_loss(spec.loss.name, spec.loss.alpha, spec.loss.beta, spec.loss.false_safe_weight)
     step_config = StepConfig(loss=loss, geometry=geometry, collective=collective, device=device)
     run_record = _training_record(spec, reader, geometry, train_positions, val_positions)
@@ -198,6 +200,7 @@ def fit(
                 spec.calibration.confidence,
                 device,
                 allow_dynamics_import,
+                spec.calibration.min_delta,
             )
         except CalibrationError as error:  # the weights are fine; only the certificate is missing
             calibration_error = f"calibration: {error}; best/ and last/ were not calibrated now (δ = 0 where none)"

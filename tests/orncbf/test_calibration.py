@@ -122,7 +122,55 @@ def test_a_manifest_margin_must_be_a_certificate():
         ({"epsilon": 1.0}, r"margin.epsilon = 1.0 must lie strictly between 0 and 1"),
         ({"nodes": 2.5}, r"margin.nodes = 2.5 must be an int"),
         ({"samples": {"store": "s", "split": "train", "observations": 24}}, r"margin.samples.split = 'train' must be"),
-        ({"margin": 1}, r"margin: unknown field 'margin'; accepted: \['confidence', 'costmaps', 'delta'"),
+        ({"margin": 1}, r"margin: unknown field 'margin'; accepted: \['certified_delta', 'confidence', 'costmaps'"),
     ):
         with pytest.raises(MarginError, match=message):
             manifest_margin({"margin": {**good, **change}})
+
+
+def test_a_floor_raises_delta_and_recounts_the_certificate_at_it():
+    rng = np.random.default_rng(5)
+    h = rng.normal(-0.3, 0.2, 5000)  # h at unsafe nodes: most below zero, some above
+    certified = fit_margin(h, 0.05, 0.95)
+    assert certified.certified == certified.delta > 0
+    floored = fit_margin(h, 0.05, 0.95, min_delta=certified.delta + 0.1)
+    assert floored.delta == pytest.approx(certified.delta + 0.1) and floored.certified == certified.delta
+    assert floored.false_safe == int((h - floored.delta > 0).sum()) < certified.false_safe
+    assert floored.upper_bound == clopper_pearson_upper(floored.false_safe, h.size, 0.95) < certified.upper_bound
+    # a floor below the certified δ changes nothing
+    assert fit_margin(h, 0.05, 0.95, min_delta=certified.delta / 2) == certified
+    for bad in (-0.1, math.nan, math.inf):
+        with pytest.raises(CalibrationError, match="min_delta = .* must be a finite number >= 0"):
+            fit_margin(h, 0.05, 0.95, min_delta=bad)
+
+
+def test_a_manifest_margin_records_its_floor_and_older_ones_read_as_none():
+    old = {
+        "delta": 0.1, "epsilon": 0.01, "confidence": 0.95, "nodes": 500, "false_safe": 0, "upper_bound": 0.006,
+        "costmaps": 3, "samples": {"store": "s", "split": "val", "observations": 24},
+    }  # fmt: skip
+    margin = manifest_margin({"margin": old})
+    assert margin is not None and (margin.min_delta, margin.certified_delta) == (0.0, None)
+    floored = manifest_margin({"margin": {**old, "min_delta": 0.1, "certified_delta": 0.03}})
+    assert floored is not None and (floored.delta, floored.min_delta, floored.certified_delta) == (0.1, 0.1, 0.03)
+    assert manifest_margin({"margin": floored.to_dict()}) == floored
+    for change, message in (
+        ({"min_delta": 0.2}, r"margin.min_delta = 0.2 must be a finite number in \[0, delta = 0.1\]"),
+        ({"certified_delta": 0.3}, r"margin.certified_delta = 0.3 must be a finite number in \[0, delta = 0.1\]"),
+        ({"min_delta": "x"}, r"margin.min_delta = 'x' must be a finite number"),
+    ):
+        with pytest.raises(MarginError, match=message):
+            manifest_margin({"margin": {**old, **change}})
+
+
+def test_the_train_spec_s_floor_reaches_the_manifest(tmp_path):
+    from orncbf.checkpoints.read import read_manifest
+    from orncbf.training.run import fit
+
+    reader = DatasetReader(cached_training_store())
+    spec = parse_train_spec({**tiny_spec(), "epochs": 1, "calibration": {"epsilon": 0.05, "min_delta": 5.0}})
+    result = fit(spec, reader, tmp_path / "run", progress=False)
+    assert result.margin is not None and result.margin.delta == 5.0 and result.margin.min_delta == 5.0
+    assert result.margin.certified_delta is not None and result.margin.certified_delta < 5.0
+    _, manifest, _ = read_manifest(tmp_path / "run" / "best")
+    assert manifest.margin == result.margin and manifest.delta == 5.0

@@ -157,3 +157,47 @@ def test_prefetch_keeps_order_hands_errors_over_and_stops_when_abandoned():
     assert next(stream) == 0
     stream.close()  # the consumer stops early: the reading thread must end
     assert not any(t.name == "orncbf-prefetch" for t in threading.enumerate())
+
+
+@pytest.mark.parametrize("points_per_sample", [None, 50])
+def test_held_samples_give_the_store_s_batches_bit_for_bit(reader, geometry, points_per_sample):
+    train, validation = split_positions(reader, 0.34, 0)
+    from_store = BatchSource(reader, geometry, points_per_sample=points_per_sample)
+    held = BatchSource(reader, geometry, points_per_sample=points_per_sample)
+    assert held.hold(np.concatenate([train, validation]), budget_bytes=2**30)
+    assert held.held is not None and held.held.nbytes > 0
+    for step in held.training_epoch(train, 4, seed=3, epoch=1):
+        a, b = from_store.load_training(step), held.load_training(step)
+        for name in ("sdf", "states", "value"):
+            assert torch.equal(getattr(a, name), getattr(b, name)), name
+        assert a.global_points == b.global_points
+    for a, b in zip(from_store.validation(validation, 3), held.validation(validation, 3), strict=True):
+        assert torch.equal(a.sdf, b.sdf) and torch.equal(a.value, b.value)
+
+
+def test_samples_over_the_budget_are_read_per_batch(reader, geometry):
+    source = BatchSource(reader, geometry)
+    positions = np.arange(len(reader))
+    per_sample = sum(f.sample_bytes for f in reader.layout.fields if f.name in ("sdf", "value"))
+    assert not source.hold(positions, budget_bytes=per_sample * len(positions) - 1)
+    assert source.held is None
+    assert source.hold(positions, budget_bytes=per_sample * len(positions))
+    # a position outside what is held is still read, from the store
+    partial = BatchSource(reader, geometry)
+    assert partial.hold(positions[:4], budget_bytes=2**30)
+    both = partial._read(positions[2:7])
+    np.testing.assert_array_equal(both["value"], reader.read(positions[2:7], fields=("value",))["value"])
+
+
+def test_holding_checks_the_samples_as_a_per_batch_read_does(tmp_path):
+    from tests.orncbf.training_stores import write_training_store
+
+    uri = write_training_store(tmp_path / "store", num_costmaps=2, augment=False, shard_costmaps=1)
+    import zarr
+
+    values = zarr.open_array(f"{uri}/value", mode="r+")
+    values[1, 0, 0, 0] = np.nan
+    reader = DatasetReader(uri)
+    source = BatchSource(reader, DatasetGeometry.from_reader(reader))
+    with pytest.raises(BatchError, match=r"positions \[1\] have non-finite value values"):
+        source.hold(np.array([0, 1]), budget_bytes=2**30)

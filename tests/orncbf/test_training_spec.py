@@ -71,3 +71,10 @@ def test_a_bare_yaml_on_gets_a_hint():
     with pytest.raises(TrainSpecError, match=r'variant: must be .orn. or .on., got the boolean True .*variant: "on"'):
         parse_train_spec(yaml.safe_load("variant: on"))
     assert parse_train_spec(yaml.safe_load('variant: "on"')).variant == "on"
+
+
+def test_the_memory_budget_is_a_non_negative_number_of_gib():
+    assert parse_train_spec({}).memory_gib == 4.0
+    assert parse_train_spec({"memory_gib": 0}).memory_gib == 0
+    with pytest.raises(TrainSpecError, match=r"memory_gib: Input should be greater than or equal to 0 \(got -1\)"):
+        parse_train_spec({"memory_gib": -1})

@@ -97,6 +97,22 @@ def test_calibrate_rewrites_the_margin_in_place_and_keeps_the_weights(trained, s
     assert everything.samples.split == "all" and everything.samples.observations == 48 and everything.costmaps == 6
 
 
+def test_calibrate_raises_delta_to_min_delta_and_says_so(trained, store, tmp_path, capsys):
+    source = load_checkpoint(trained[0] / "best")
+    checkpoint = write_checkpoint(tmp_path / "best", source.model, source.manifest)
+    assert main(["calibrate", str(checkpoint), "--store", store, "--epsilon", "0.05"]) == 0
+    certified = read_manifest(checkpoint)[1].margin
+    assert certified is not None and certified.certified_delta == certified.delta and certified.min_delta == 0
+    floor = certified.delta + 1.0
+    capsys.readouterr()
+    assert main(["calibrate", str(checkpoint), "--store", store, "--epsilon", "0.05", "--min-delta", str(floor)]) == 0
+    printed = capsys.readouterr().out
+    margin = read_manifest(checkpoint)[1].margin
+    assert margin is not None and margin.delta == pytest.approx(floor) and margin.min_delta == pytest.approx(floor)
+    assert margin.certified_delta == certified.delta and margin.false_safe <= certified.false_safe
+    assert f"(certified {certified.delta:.6g}, raised to min-delta)" in printed
+
+
 def test_calibrate_on_a_held_out_store_needs_split_all(trained, tmp_path, capsys):
     other = cached_training_store(num_costmaps=2, augment=False, seed=7)  # same geometry, another spec
     source = load_checkpoint(trained[0] / "best")
@@ -118,6 +134,8 @@ def test_calibrate_on_a_held_out_store_needs_split_all(trained, tmp_path, capsys
         (["--epsilon", "nan"], "--epsilon must be a number strictly between 0 and 1, got nan"),
         (["--confidence", "1.5"], "--confidence must be a number strictly between 0 and 1, got 1.5"),
         (["--epsilon", "1e-6"], "epsilon = 1e-06 cannot be certified at confidence 0.95 from n ="),
+        (["--min-delta", "-0.1"], "--min-delta must be a finite number >= 0 (metres), got -0.1"),
+        (["--min-delta", "nan"], "--min-delta must be a finite number >= 0 (metres), got nan"),
     ],
 )
 def test_bad_calibrate_inputs_exit_2_in_one_line(trained, store, arguments, message, capsys):
