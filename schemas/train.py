@@ -121,10 +121,11 @@ class TrainSpec(StrictModel):
         description="of the hypernetwork's CNN while training: bf16 autocast (Θ, the main network and the loss "
         "stay float32), on a device with native bf16 only",
     )
-    compile: bool = Field(
+    compile: bool | Literal["auto"] = Field(
         default=False,
         description="torch.compile the training forward (one process; on a CPU it needs a C++ compiler); "
-        "a compile of 20-65 s per run and batch shape on this project's CPU",
+        "a compile of 20-65 s per run and batch shape on this project's CPU. auto: where it can, eagerly "
+        "(said on stderr) where it cannot",
     )
     calibration: CalibrationSpec | None = Field(
         default=CalibrationSpec(), description="the safety margin chosen after training; null: none (δ = 0)"
@@ -146,7 +147,7 @@ class TrainSpec(StrictModel):
                 f"batch_size = {self.batch_size} must be >= num_workers = {self.num_workers} "
                 "(each worker takes a share of every batch)"
             )
-        if self.compile and self.num_workers > 1:
+        if self.compile is True and self.num_workers > 1:
             raise ValueError(f"compile = true trains one process only, got num_workers = {self.num_workers}")
         return self
 

@@ -92,10 +92,12 @@ def fit(
     progress: bool = True,
     on_epoch: Callable[[dict[str, Any]], None] | None = None,
     allow_dynamics_import: bool = False,
+    on_notice: Callable[[str], None] | None = None,
 ) -> FitResult:
     """Train `spec` on `reader` into `out` (`best/`, `last/`, `train_log.jsonl`).
 
-    `on_epoch(record)` runs on every worker after each epoch's checkpoints are written.
+    `on_epoch(record)` runs on every worker after each epoch's checkpoints are written;
+    `on_notice(line)` hears what the run chose for itself (e.g. `compile: auto` training eagerly).
     """
     collective = collective or SingleProcess()
     device = device or resolve_device(spec.device)
@@ -104,10 +106,11 @@ def fit(
     geometry, train_positions, val_positions = plan.geometry, plan.train_positions, plan.val_positions
     try:
         precision = check_precision(spec.precision, device)
-        if spec.compile:
-            check_compilable(device, collective.world_size)
-    except (PrecisionError, CompileError) as error:
+    except PrecisionError as error:
         raise TrainingError(str(error)) from None
+    compiled, why_not = compile_choice(spec.compile, device, collective.world_size)
+    if why_not and on_notice is not None and collective.rank == 0:
+        on_notice(f"compile = auto: training eagerly, because {why_not}")
     torch.manual_seed(spec.seed)  # the same initial weights on every worker
     model = CBFModel(model_config(spec, geometry))
     model.hypernetwork.training_precision = precision
@@ -123,7 +126,7 @@ def fit(
         start, best_loss = state.epoch + 1, math.inf if state.best_val_loss is None else state.best_val_loss
     model.to(device)
     _move_optimizer_state(optimizer, device)
-    if spec.compile:
+    if compiled:
         compile_training_forward(model)
     trained = collective.wrap(model)
     log = None
@@ -206,6 +209,20 @@ def fit(
             calibration_error = f"calibration: {error}; best/ and last/ were not calibrated now (δ = 0 where none)"
     collective.barrier()
     return FitResult(records, out / BEST, out / LAST, margin, calibration_error)
+
+
+def compile_choice(setting: bool | str, device: torch.device, world_size: int) -> tuple[bool, str | None]:
+    """Whether this run compiles, and why not where `auto` cannot: `true` must (refused in one
+    line where it cannot), `auto` does where it can, `false` does not."""
+    if setting is False:
+        return False, None
+    try:
+        check_compilable(device, world_size)
+    except CompileError as error:
+        if setting is True:
+            raise TrainingError(str(error)) from None
+        return False, str(error)
+    return True, None
 
 
 @dataclass(frozen=True)

@@ -2,8 +2,9 @@
 # 6 m windows cropped from warehouse halls like the ones evaluate.yaml drives in, through the same
 # simulated sensor (`source: scenes`: same cells, resolution and rasterisation, other worlds than the
 # evaluation's), on a coarse 30×30×18 grid (0.2 m, 18 headings) so that each costmap solves in a
-# fraction of a second. 500 costmaps × 8 symmetries = 4,000 samples, about 75 s on 2 idle cores
-# (more in-domain data was the largest gain in fit per CPU minute: docs/evaluation.md).
+# fraction of a second. 1,000 costmaps × 8 symmetries = 8,000 samples, about 70 s on 2 idle cores
+# (more in-domain data was the largest gain in fit per CPU minute: docs/evaluation.md); half of the
+# poses lie within 1 m of an obstacle (the `scenes` default), where the filter has work to do.
 name: quickstart_ground_robot
 dynamics:
   name: dubins_car
@@ -13,7 +14,7 @@ grid:
   patch: [8, 8]
 costmaps:
   source: scenes
-  count: 500
+  count: 1000
   size_m: 6.0
   resolution: 0.2
   robot_radius: 0.0

@@ -75,6 +75,7 @@ def _fit_here(spec: TrainSpec, args: argparse.Namespace) -> list[dict[str, Any]]
         progress=sys.stderr.isatty(),
         on_epoch=lambda record: print(summary_line(record, spec.epochs), file=sys.stderr, flush=True),
         allow_dynamics_import=args.allow_dynamics_import,
+        on_notice=lambda line: print(f"orncbf train: {line}", file=sys.stderr, flush=True),
     )
     if result.calibration_error:
         print(f"orncbf train: warning: {result.calibration_error}", file=sys.stderr, flush=True)

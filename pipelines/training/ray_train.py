@@ -113,6 +113,7 @@ def _worker_loop(config: dict[str, Any]) -> None:
         progress=False,
         on_epoch=report,
         allow_dynamics_import=config["allow_dynamics_import"],
+        on_notice=lambda line: print(f"orncbf train: {line}", file=sys.stderr, flush=True),
     )
     if result.calibration_error:
         print(f"orncbf train: warning: {result.calibration_error}", file=sys.stderr, flush=True)

@@ -50,3 +50,27 @@ def test_compile_without_a_cpp_compiler_is_refused_in_one_line(reader, tmp_path,
 def test_compile_with_several_workers_is_refused():
     with pytest.raises(TrainSpecError, match="compile = true trains one process only, got num_workers = 2"):
         parse_train_spec({"compile": True, "num_workers": 2})
+
+
+def test_compile_auto_trains_eagerly_where_it_cannot_compile_and_says_why(reader, tmp_path, monkeypatch):
+    monkeypatch.setattr(compiled_module.shutil, "which", lambda name: None)
+    spec = tiny_spec(epochs=1)
+    lines: list[str] = []
+    auto = fit(
+        parse_train_spec({**spec, "compile": "auto"}), reader, tmp_path / "auto", progress=False, on_notice=lines.append
+    )
+    assert lines == [
+        "compile = auto: training eagerly, because compile = true needs a C++ compiler for torch.compile on "
+        f"the CPU (inductor looks for {' or '.join(compiled_module.inductor_cpp_compilers())}); install one or "
+        "set compile: false"
+    ]
+    eager = fit(parse_train_spec(spec), reader, tmp_path / "eager", progress=False)
+    assert [r["train_loss"] for r in auto.records] == [r["train_loss"] for r in eager.records]  # the eager numbers
+    manifest = load_checkpoint(auto.last).manifest
+    assert manifest.train_spec is not None and manifest.train_spec["compile"] == "auto"
+
+
+def test_compile_auto_with_several_workers_is_a_valid_spec():
+    assert parse_train_spec({"compile": "auto", "num_workers": 2}).compile == "auto"
+    with pytest.raises(TrainSpecError, match=r"compile: Input should be 'auto'"):
+        parse_train_spec({"compile": "sometimes"})

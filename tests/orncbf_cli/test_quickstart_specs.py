@@ -28,6 +28,6 @@ def test_without_specs_the_quickstart_runs_the_packaged_ones_and_each_step_accep
         for name in quickstart.SPEC_FILES:
             assert (folder / name).read_bytes() == (PACKAGED / name).read_bytes()
         assert main(["datagen", "check", str(folder / "datagen.yaml")]) == 0
-        assert '"samples": 4000' in capsys.readouterr().out  # 500 costmaps × 8 symmetries
+        assert '"samples": 8000' in capsys.readouterr().out  # 1,000 costmaps × 8 symmetries
         assert load_train_spec(folder / "train.yaml", None).name == "quickstart_orn"
         assert load_evaluation_spec(folder / "evaluate.yaml").name == "quickstart_ground_robot"
