@@ -75,11 +75,11 @@ def reads(reader: DatasetReader, seed: int, val_fraction: float) -> dict[str, An
 
 
 def epochs(reader: DatasetReader, spec_dict: dict[str, Any], epochs: int, rounds: int) -> dict[str, Any]:
-    variants = {
-        "per-batch reads": {"memory_gib": 0},
-        "held": {},
+    variants = {  # every knob set: the spec's own `compile` (the quickstart's is auto) must not leak in
+        "per-batch reads": {"memory_gib": 0, "compile": False},
+        "held": {"memory_gib": 64, "compile": False},
         "per-batch reads, compile": {"memory_gib": 0, "compile": True},
-        "held, compile": {"compile": True},
+        "held, compile": {"memory_gib": 64, "compile": True},
     }
     found: dict[str, list[dict[str, float]]] = {name: [] for name in variants}
     losses: dict[str, list[tuple[float, float]]] = {}

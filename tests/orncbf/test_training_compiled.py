@@ -74,3 +74,20 @@ def test_compile_auto_with_several_workers_is_a_valid_spec():
     assert parse_train_spec({"compile": "auto", "num_workers": 2}).compile == "auto"
     with pytest.raises(TrainSpecError, match=r"compile: Input should be 'auto'"):
         parse_train_spec({"compile": "sometimes"})
+
+
+def test_orncbf_train_says_on_stderr_when_compile_auto_trains_eagerly(reader, tmp_path, monkeypatch, capsys):
+    import json
+
+    from orncbf_cli.main import main
+
+    monkeypatch.setattr(compiled_module.shutil, "which", lambda name: None)
+    spec = tmp_path / "spec.json"
+    spec.write_text(json.dumps(tiny_spec(epochs=1, compile="auto", calibration=None)))
+    assert main(["train", str(spec), "--store", reader.uri, "--out", str(tmp_path / "run")]) == 0
+    notices = [line for line in capsys.readouterr().err.splitlines() if "compile = auto" in line]
+    assert notices == [
+        "orncbf train: compile = auto: training eagerly, because compile = true needs a C++ compiler for "
+        f"torch.compile on the CPU (inductor looks for {' or '.join(compiled_module.inductor_cpp_compilers())}); "
+        "install one or set compile: false"
+    ]
