@@ -31,6 +31,8 @@ MARGIN = SafetyMargin(
     upper_bound=0.0063,
     costmaps=12,
     samples=MarginSamples(store="/stores/x", spec_hash="abc", split="val", observations=96),
+    min_delta=0.3125,  # δ raised to a floor above the certified one: both travel with it
+    certified_delta=0.05,
 )
 
 
